@@ -10,10 +10,13 @@ from __future__ import annotations
 
 import math
 
-from ..angles import FULL_CIRCLE, ArcSet, arcs_intersection
+from ..angles import FULL_CIRCLE, ArcSet, arcs_intersection, arcs_length
 from ..encounter import Pair
 from ..errors import InvalidInputError
 from .cone import SIDES, SIGN, CollisionCone
+
+SLIVER_DEG = 1e-9
+"""Arcs narrower than this are rounding slivers where both boundaries meet (equal speeds, K1 = K2)."""
 
 
 def _as_first(pair: Pair, uav: int) -> Pair:
@@ -60,7 +63,7 @@ def course_bands(pair: Pair, uav: int = 1) -> ArcSet:
         g = cone.gamma(side)
         level = p.speed2 * math.sin(k2 - g) / p.speed1
         arcs.append(_sine_above(SIGN[side], level, g))
-    return arcs_intersection(*arcs)
+    return tuple(arc for arc in arcs_intersection(*arcs) if arcs_length((arc,)) > SLIVER_DEG)
 
 
 def speed_bands(pair: Pair, uav: int = 1, speed_range: tuple[float, float] = (0.0, math.inf)
