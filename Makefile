@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)  ## the main job: resolve the paper's Figure 7 encounter analytically
-	$(PY) -m deconflict_opt.cli
+	$(VENV)/bin/deconflict example fig7
 
 test: $(STAMP)  ## the whole test suite
 	$(PY) -m pytest

@@ -22,6 +22,8 @@ from typing import TypeAlias
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .errors import InvalidInputError, InvalidTypeError
+
 Arc: TypeAlias = tuple[float, float]
 ArcSet: TypeAlias = tuple[Arc, ...]
 
@@ -41,10 +43,9 @@ def wrap_deg(angle_deg: ArrayLike):
 
 
 def wrap_pm180_deg(angle_deg: ArrayLike):
-    """Wrap a difference of angles to ``(-180, 180]``."""
-    a = 180.0 - np.mod(180.0 - np.asarray(angle_deg, dtype=float), 360.0)
-    a = np.where(a <= -180.0, a + 360.0, a)
-    return _scalar_or_array(a, angle_deg)
+    """Wrap a difference of angles to ``(-180, 180]`` (exact: a modulo, then one shift)."""
+    a = np.asarray(wrap_deg(angle_deg))
+    return _scalar_or_array(np.where(a > 180.0, a - 360.0, a), angle_deg)
 
 
 def wrap_2pi(angle: ArrayLike):
@@ -56,9 +57,8 @@ def wrap_2pi(angle: ArrayLike):
 
 def wrap_pi(angle: ArrayLike):
     """Wrap a difference of radians to ``(-π, π]``."""
-    a = math.pi - np.mod(math.pi - np.asarray(angle, dtype=float), 2.0 * math.pi)
-    a = np.where(a <= -math.pi, a + 2.0 * math.pi, a)
-    return _scalar_or_array(a, angle)
+    a = np.asarray(wrap_2pi(angle))
+    return _scalar_or_array(np.where(a > math.pi, a - 2.0 * math.pi, a), angle)
 
 
 def angular_distance_deg(a_deg: ArrayLike, b_deg: ArrayLike):
@@ -69,31 +69,32 @@ def angular_distance_deg(a_deg: ArrayLike, b_deg: ArrayLike):
 # ---------------------------------------------------------------- arc sets
 
 
-def _arc_width(lo: float, hi: float) -> float:
-    """Clockwise width from ``lo`` to ``hi``; 360 if the span given is a full turn or more."""
-    if hi - lo >= 360.0:
-        return 360.0
-    return float(wrap_deg(hi - lo))
-
-
 def _to_intervals(arcs: Iterable[Arc]) -> list[tuple[float, float]]:
-    """Split arcs into sorted, merged intervals of ``[0, 360]``."""
+    """Split arcs into sorted, merged intervals of ``[0, 360]``, keeping every endpoint exactly.
+
+    An arc spanning a full turn or more (``hi - lo >= 360`` as given) is the whole circle; an arc
+    whose endpoints coincide after wrapping has zero width and is dropped.
+    """
     pieces: list[tuple[float, float]] = []
-    for lo, hi in arcs:
+    for arc in arcs:
+        try:
+            lo, hi = (float(x) for x in arc)
+        except (TypeError, ValueError) as exc:
+            raise InvalidTypeError(f"an arc must be a pair (lo_deg, hi_deg) of numbers, got {arc!r}") from exc
         if not (math.isfinite(lo) and math.isfinite(hi)):
-            raise ValueError(f"arc endpoints must be finite, got {(lo, hi)!r}")
-        width = _arc_width(lo, hi)
-        if width >= 360.0:
+            raise InvalidInputError(f"arc endpoints must be finite, got {(lo, hi)!r}")
+        if hi - lo >= 360.0:
             return [(0.0, 360.0)]
-        start = float(wrap_deg(lo))
-        end = start + width
-        if end <= 360.0:
+        start, end = float(wrap_deg(lo)), float(wrap_deg(hi))
+        if start < end:
             pieces.append((start, end))
-        else:
-            pieces += [(start, 360.0), (0.0, end - 360.0)]
+        elif start > end:
+            pieces += [(start, 360.0), (0.0, end)]
     pieces.sort()
     merged: list[tuple[float, float]] = []
     for lo, hi in pieces:
+        if hi <= lo:
+            continue
         if merged and lo <= merged[-1][1]:
             merged[-1] = (merged[-1][0], max(merged[-1][1], hi))
         else:
@@ -109,11 +110,8 @@ def _from_intervals(intervals: list[tuple[float, float]]) -> ArcSet:
     if intervals[0] == (0.0, 360.0):
         return FULL_CIRCLE
     if len(intervals) > 1 and intervals[0][0] == 0.0 and intervals[-1][1] == 360.0:
-        joined = (intervals[-1][0], intervals[0][1])
-        intervals = intervals[1:-1] + [joined]
-        intervals.sort(key=lambda arc: arc[0])
-    return tuple((float(lo), float(wrap_deg(hi))) if hi >= 360.0 else (float(lo), float(hi))
-                 for lo, hi in intervals)
+        intervals = intervals[1:-1] + [(intervals[-1][0], intervals[0][1])]
+    return tuple(sorted((lo, 0.0 if hi == 360.0 else hi) for lo, hi in intervals))
 
 
 def normalize_arcs(arcs: Iterable[Arc]) -> ArcSet:

@@ -134,7 +134,11 @@ class UAV:
 
 @dataclass(frozen=True)
 class CourseSector:
-    """A navigational hazard: courses from ``from_deg`` clockwise to ``to_deg`` are forbidden to ``uav``."""
+    """A navigational hazard: courses from ``from_deg`` clockwise to ``to_deg`` are forbidden to ``uav``.
+
+    Both ends are normalised to ``[0, 360)``, except that a sector of a full turn or more
+    (``to_deg - from_deg >= 360`` as given) is kept as ``to_deg = from_deg + 360``: every course.
+    """
 
     uav: str
     from_deg: float
@@ -142,8 +146,10 @@ class CourseSector:
 
     def __post_init__(self) -> None:
         _checks.text("CourseSector.uav", self.uav)
-        object.__setattr__(self, "from_deg", wrap_deg(_checks.real("CourseSector.from_deg", self.from_deg)))
-        object.__setattr__(self, "to_deg", wrap_deg(_checks.real("CourseSector.to_deg", self.to_deg)))
+        lo = _checks.real("CourseSector.from_deg", self.from_deg)
+        hi = _checks.real("CourseSector.to_deg", self.to_deg)
+        object.__setattr__(self, "from_deg", wrap_deg(lo))
+        object.__setattr__(self, "to_deg", self.from_deg + 360.0 if hi - lo >= 360.0 else wrap_deg(hi))
 
 
 @dataclass(frozen=True)
@@ -169,6 +175,8 @@ class Encounter:
             raise InvalidInputError(f"Encounter.uavs: duplicate UAV names {duplicates}")
         object.__setattr__(self, "uavs", uavs)
         object.__setattr__(self, "d_min", _checks.positive("Encounter.d_min", self.d_min))
+        if not isinstance(self.hazards, Sequence) or isinstance(self.hazards, str):
+            raise InvalidTypeError(f"Encounter.hazards must be a sequence of CourseSector, got {self.hazards!r}")
         hazards = tuple(self.hazards)
         for i, h in enumerate(hazards):
             if not isinstance(h, CourseSector):

@@ -122,7 +122,11 @@ class Vehicle:
     @classmethod
     def from_toml(cls, path: str | Path) -> Vehicle:
         """Read a vehicle model file (format in the module docstring)."""
-        return _read_model(Path(path) if isinstance(path, (str, os.PathLike)) else path)
+        if isinstance(path, (str, os.PathLike)):
+            path = Path(path)
+        elif not hasattr(path, "read_text"):
+            raise ModelFileError(f"model file path must be a str or path, got {path!r}")
+        return _read_model(path)
 
 
 def available_models() -> tuple[str, ...]:

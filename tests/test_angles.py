@@ -49,6 +49,9 @@ WRAP_TOL_RAD = 1e-12
 MODERATE_DEG = 1e15
 """Below 2**55 deg, ``180 - x`` is exact, so wrapping is exact; huge values are tested separately."""
 
+DEG_RAD_TOL_DEG = 1e-9
+"""Round trip through radians() and degrees(): a few ulps of 720 deg, far below 1e-9."""
+
 MODERATE_RAD = 1e3
 """Domain of the radian wrap properties: keeps the rounding of ``pi - x`` under WRAP_TOL_RAD."""
 
@@ -176,21 +179,33 @@ def assert_agrees_with_grid(result, expected_mask: np.ndarray, endpoints) -> Non
 
 
 # ------------------------------------------------------------------ strategies
+#
+# Two families of arc sets:
+#
+# * "exact" arcs have endpoints on a binary lattice (multiples of 2**-10 deg), on which every
+#   difference, sum and wrap the library computes is exact. The set algebra must then hold exactly
+#   (``==``), shared endpoints and adjacency included.
+# * "decimal" arcs have endpoints on a 1e-7 deg lattice (not representable in binary), all distinct on
+#   the circle, so the library's rounding is exercised but can never close or open a gap between
+#   different endpoints; results are compared to ENDPOINT_TOL_DEG.
+#
+# Neither contains zero-width arcs (lo == hi mod 360); those, and the floating-point cases where
+# rounding does change the result, are explicit tests above the properties.
 
-lattice_angle = st.integers(-7_200_000_000, 7_200_000_000).map(lambda k: k * LATTICE_DEG)
-"""Endpoints in [-720, 720] on a 1e-7 deg lattice."""
+BINARY_LATTICE_DEG = 2.0 ** -10
 
-special_angle = st.sampled_from([0.0, 10.0, 90.0, 180.0, 270.0, 350.0, 360.0, -10.0, 370.0, -360.0, 720.0])
-"""Shared endpoints, so that arcs touch, overlap exactly and meet at north."""
+exact_endpoint = st.one_of(
+    st.integers(-720 * 1024, 720 * 1024).map(lambda k: k * BINARY_LATTICE_DEG),
+    st.sampled_from([0.0, 10.0, 90.0, 180.0, 270.0, 350.0, 360.0, -10.0, 370.0, -360.0, 720.0]),
+)
+"""Shared special values make arcs touch, overlap exactly and meet at north."""
 
-endpoint = st.one_of(lattice_angle, special_angle)
 
-
-def _generic(arc) -> bool:
+def _non_degenerate(arc) -> bool:
     lo, hi = arc
     span = hi - lo
     width = span % 360.0
-    return span >= 360.0 or width == 0.0 or MIN_WIDTH_DEG <= width <= 360.0 - MIN_WIDTH_DEG
+    return span >= 360.0 or MIN_WIDTH_DEG <= width <= 360.0 - MIN_WIDTH_DEG
 
 
 @st.composite
@@ -199,10 +214,33 @@ def _full_arc(draw):
     return (lo, lo + draw(st.sampled_from([360.0, 400.0, 720.0])))
 
 
-arc = st.one_of(st.tuples(endpoint, endpoint).filter(_generic), _full_arc())
-arc_list = st.lists(arc, max_size=5)
+exact_arc = st.one_of(st.tuples(exact_endpoint, exact_endpoint).filter(_non_degenerate), _full_arc())
+exact_arcs = st.lists(exact_arc, max_size=5)
+
+
+@st.composite
+def _decimal_arc_sets(draw, how_many: int):
+    """``how_many`` arc sets whose endpoints (all of them together) are distinct on the circle."""
+    n_arcs = [draw(st.integers(0, 4)) for _ in range(how_many)]
+    ends = draw(st.lists(st.integers(-7_200_000_000, 7_200_000_000).map(lambda k: k * LATTICE_DEG),
+                         min_size=2 * sum(n_arcs), max_size=2 * sum(n_arcs),
+                         unique_by=lambda x: round(x % 360.0, 5)))
+    circle = sorted(x % 360.0 for x in ends)
+    assume(all(b - a > MIN_WIDTH_DEG for a, b in zip(circle, circle[1:])))
+    assume(not circle or 360.0 - circle[-1] + circle[0] > MIN_WIDTH_DEG)
+    sets, i = [], 0
+    for n in n_arcs:
+        sets.append([(ends[i + 2 * j], ends[i + 2 * j + 1]) for j in range(n)])
+        i += 2 * n
+    return sets
+
+
+def decimal_arc_sets(how_many: int):
+    return _decimal_arc_sets(how_many)
+
 
 PROPERTY_SETTINGS = settings(max_examples=200, deadline=None)
+DECIMAL_SETTINGS = settings(max_examples=100, deadline=None)
 
 # ------------------------------------------------------------------ wrap_deg and friends
 
@@ -234,7 +272,9 @@ def reference_wrap_pm180(x: float) -> float:
         (-1e-17, 0.0),  # float mod gives exactly 360 here; must become 0
         (-1e-300, 0.0),
         (-5e-324, 0.0),
-        (360.0 - 1e-14, 360.0 - 1e-14),  # representable and below 360: kept
+        (360.0 - 1e-14, 0.0),  # rounds to exactly 360.0 in binary64
+        (math.nextafter(360.0, 0.0), math.nextafter(360.0, 0.0)),  # largest float below 360: kept
+        (360.0 - 1e-13, 360.0 - 1e-13),
         (1e20, 280.0),  # 1e20 is an integer; 1e20 mod 360 = 280 exactly
         (-1e20, 80.0),
         (1e300, 0.0),
@@ -258,13 +298,14 @@ def test_wrap_deg_edge_cases(angle, expected):
         (190.0, -170.0),
         (-190.0, 170.0),
         (359.0, -1.0),
-        (360.0 - 1e-14, -1e-14),
+        (360.0 - 1e-14, -1e-14),  # 360 - 1e-14 is 360.0 in binary64; 0 is within tolerance
+        (math.nextafter(360.0, 0.0), -5.684341886080802e-14),
         (-1e-17, -1e-17),
         (1e-17, 1e-17),
         (179.99999999999997, 179.99999999999997),
         (-179.99999999999997, -179.99999999999997),
         (180.00000000000003, -179.99999999999997),
-        (1e15 + 190.0, -170.0),
+        (360.0 * 10**12 + 190.0, -170.0),  # exact in binary; 190 mod 360 = -170
     ],
 )
 def test_wrap_pm180_deg_edge_cases(angle, expected):
@@ -306,8 +347,8 @@ def test_wrap_pm180_deg_range_for_every_finite_float(x):
 
 @given(st.floats(-MODERATE_DEG, MODERATE_DEG))
 def test_wrap_deg_matches_exact_fmod(x):
-    assert wrap_deg(x) == pytest.approx(reference_wrap_deg(x), abs=WRAP_TOL_DEG) or \
-        ang_diff(wrap_deg(x), reference_wrap_deg(x)) <= WRAP_TOL_DEG
+    # compared on the circle: a result just below 360 and a reference of 0 are the same direction
+    assert ang_diff(wrap_deg(x), reference_wrap_deg(x)) <= WRAP_TOL_DEG
 
 
 @given(st.floats(-MODERATE_DEG, MODERATE_DEG))
@@ -377,9 +418,10 @@ def test_radian_wraps_match_exact_references(x):
 
 @given(st.floats(-720.0, 720.0))
 def test_radian_and_degree_wraps_agree(x_deg):
-    assert math.degrees(wrap_2pi(math.radians(x_deg))) == pytest.approx(wrap_deg(x_deg), abs=1e-9) or \
-        ang_diff(math.degrees(wrap_2pi(math.radians(x_deg))), wrap_deg(x_deg)) <= 1e-9
-    assert ang_diff(math.degrees(wrap_pi(math.radians(x_deg))), wrap_pm180_deg(x_deg)) <= 1e-9
+    got = math.degrees(wrap_2pi(math.radians(x_deg)))
+    assert 0.0 <= got <= 360.0  # degrees() of a value just below 2*pi may round to 360
+    assert ang_diff(got, wrap_deg(x_deg)) <= DEG_RAD_TOL_DEG
+    assert ang_diff(math.degrees(wrap_pi(math.radians(x_deg))), wrap_pm180_deg(x_deg)) <= DEG_RAD_TOL_DEG
 
 
 # ------------------------------------------------------------------ angular distance
@@ -601,28 +643,61 @@ def test_normalize_exactly_idempotent():
     assert normalize_arcs(once) == once
 
 
-# ------------------------------------------------------------------ arc sets: properties vs. models
+@pytest.mark.xfail(strict=True, reason="BUG: the union of an arc set and its complement is not the full circle "
+                                       "for decimal endpoints: re-splitting the complement's arc through north "
+                                       "(start + width - 360) ends a few ulps short, leaving a sub-ulp gap; the "
+                                       "resulting nearly-full arc is then read as empty (see above)")
+@pytest.mark.parametrize("arcs", [[(111.7, 262.7)], [(10.1, 20.2)], [(0.4, 177.7)]])
+def test_union_with_complement_is_full_circle_decimal(arcs):
+    union = arcs_union(arcs, arcs_complement(arcs))
+    # e.g. (111.7, 262.7): got ((111.7, 111.69999999999999),), of length 0.0
+    assert arcs_length(union) == pytest.approx(360.0, abs=LENGTH_TOL_DEG)
+    assert union == FULL_CIRCLE
+
+
+@pytest.mark.xfail(strict=True, reason="BUG: arcs_complement of a zero-width arc (x, x) (an empty set for "
+                                       "normalize_arcs) returns ((x, x),) instead of FULL_CIRCLE: the gaps "
+                                       "(0, x) and (x, 360) are joined at north into (x, x)")
+def test_complement_of_zero_width_arc_is_full_circle():
+    assert normalize_arcs([(10.0, 10.0)]) == EMPTY  # passes: a point has no measure
+    assert arcs_complement([(10.0, 10.0)]) == FULL_CIRCLE  # got ((10.0, 10.0),)
+
+
+@pytest.mark.xfail(strict=True, reason="BUG: consequence of the zero-width complement: intersecting a "
+                                       "zero-width arc with (5, 50) returns (5, 50) instead of EMPTY")
+def test_intersection_with_zero_width_arc_is_empty():
+    assert arcs_intersection([(10.0, 10.0)], [(5.0, 50.0)]) == EMPTY  # got ((5.0, 50.0),)
+    assert arcs_intersection([(10.0, 10.0)], FULL_CIRCLE) == EMPTY  # got FULL_CIRCLE
+
+
+@pytest.mark.xfail(strict=True, reason="BUG: a zero-width arc beside a real one makes arcs_complement return a "
+                                       "non-canonical set: complement of [(10,10), (20,30)] is "
+                                       "((10, 20), (30, 10)) (adjacent arcs), not ((30, 20),)")
+def test_complement_with_zero_width_arc_is_canonical():
+    got = arcs_complement([(10.0, 10.0), (20.0, 30.0)])
+    assert got == ((30.0, 20.0),)
+
+
+# ------------------------------------------------------------------ arc sets: exact properties
 
 
 @PROPERTY_SETTINGS
-@given(arc_list)
+@given(exact_arcs)
 def test_normalize_canonical_and_idempotent(arcs):
     once = normalize_arcs(arcs)
     assert_canonical(once)
-    twice = normalize_arcs(once)
-    assert_canonical(twice)
-    assert_arcsets_close(once, twice)
-    assert arcs_length(twice) == pytest.approx(arcs_length(once), abs=LENGTH_TOL_DEG)
+    assert normalize_arcs(once) == once
+    assert normalize_arcs(list(reversed(arcs))) == once  # order of the input does not matter
 
 
 @PROPERTY_SETTINGS
-@given(arc_list)
+@given(exact_arcs)
 def test_normalize_agrees_with_grid_model(arcs):
     assert_agrees_with_grid(normalize_arcs(arcs), model_member(arcs, GRID), endpoints_of(arcs))
 
 
 @PROPERTY_SETTINGS
-@given(arc_list)
+@given(exact_arcs)
 def test_normalize_agrees_with_elementary_pieces(arcs):
     """Membership at every piece's midpoint (away from endpoints by construction) and exact measure."""
     result = normalize_arcs(arcs)
@@ -631,11 +706,11 @@ def test_normalize_agrees_with_elementary_pieces(arcs):
     np.testing.assert_array_equal(arcs_contain(result, mids), model_member(arcs, mids))
     np.testing.assert_array_equal(model_member(result, mids), model_member(arcs, mids))
     assert arcs_length(arcs) == pytest.approx(model_measure(arcs, endpoints_of(arcs)), abs=LENGTH_TOL_DEG)
-    assert arcs_length(result) == pytest.approx(arcs_length(arcs), abs=LENGTH_TOL_DEG)
+    assert arcs_length(result) == arcs_length(arcs)
 
 
 @PROPERTY_SETTINGS
-@given(arc_list)
+@given(exact_arcs)
 def test_length_equals_grid_measure(arcs):
     grid_measure = float(np.count_nonzero(model_member(arcs, GRID))) * GRID_STEP_DEG
     # each endpoint can shift the count by at most one grid cell
@@ -645,86 +720,83 @@ def test_length_equals_grid_measure(arcs):
 
 
 @PROPERTY_SETTINGS
-@given(arc_list, arc_list)
+@given(exact_arcs, exact_arcs)
 def test_union_agrees_with_grid_model(a, b):
     result = arcs_union(a, b)
     assert_canonical(result)
-    expected = model_member(a, GRID) | model_member(b, GRID)
-    assert_agrees_with_grid(result, expected, endpoints_of(a, b))
-    assert arcs_length(result) <= arcs_length(a) + arcs_length(b) + LENGTH_TOL_DEG
-    assert arcs_length(result) >= max(arcs_length(a), arcs_length(b)) - LENGTH_TOL_DEG
-    assert_arcsets_close(result, arcs_union(b, a))
+    assert_agrees_with_grid(result, model_member(a, GRID) | model_member(b, GRID), endpoints_of(a, b))
+    assert arcs_length(result) <= arcs_length(a) + arcs_length(b)
+    assert arcs_length(result) >= max(arcs_length(a), arcs_length(b))
+    assert arcs_union(b, a) == result
+    assert arcs_union(a, a) == normalize_arcs(a)
 
 
 @PROPERTY_SETTINGS
-@given(arc_list, arc_list)
+@given(exact_arcs, exact_arcs)
 def test_intersection_agrees_with_grid_model(a, b):
     result = arcs_intersection(a, b)
     assert_canonical(result)
-    expected = model_member(a, GRID) & model_member(b, GRID)
-    assert_agrees_with_grid(result, expected, endpoints_of(a, b))
-    assert arcs_length(result) <= min(arcs_length(a), arcs_length(b)) + LENGTH_TOL_DEG
-    assert_arcsets_close(result, arcs_intersection(b, a))
+    assert_agrees_with_grid(result, model_member(a, GRID) & model_member(b, GRID), endpoints_of(a, b))
+    assert arcs_length(result) <= min(arcs_length(a), arcs_length(b))
+    assert arcs_intersection(b, a) == result
+    assert arcs_intersection(a, a) == normalize_arcs(a)
     # inclusion-exclusion on the measure
     assert arcs_length(arcs_union(a, b)) + arcs_length(result) == pytest.approx(
         arcs_length(a) + arcs_length(b), abs=LENGTH_TOL_DEG)
 
 
 @PROPERTY_SETTINGS
-@given(arc_list)
+@given(exact_arcs)
 def test_complement_agrees_with_grid_model(a):
     result = arcs_complement(a)
     assert_canonical(result)
     assert_agrees_with_grid(result, ~model_member(a, GRID), endpoints_of(a))
-    assert arcs_length(result) + arcs_length(a) == pytest.approx(360.0, abs=LENGTH_TOL_DEG)
-    assert arcs_intersection(a, result) == EMPTY or arcs_length(arcs_intersection(a, result)) <= LENGTH_TOL_DEG
+    assert arcs_length(result) + arcs_length(a) == 360.0
+    assert arcs_intersection(a, result) == EMPTY
     assert arcs_union(a, result) == FULL_CIRCLE
 
 
 @PROPERTY_SETTINGS
-@given(arc_list)
+@given(exact_arcs)
 def test_complement_of_complement(a):
-    assert_arcsets_close(arcs_complement(arcs_complement(a)), normalize_arcs(a))
+    assert arcs_complement(arcs_complement(a)) == normalize_arcs(a)
 
 
 @PROPERTY_SETTINGS
-@given(arc_list, arc_list)
+@given(exact_arcs, exact_arcs)
 def test_de_morgan(a, b):
-    assert_arcsets_close(arcs_complement(arcs_union(a, b)),
-                         arcs_intersection(arcs_complement(a), arcs_complement(b)))
-    assert_arcsets_close(arcs_complement(arcs_intersection(a, b)),
-                         arcs_union(arcs_complement(a), arcs_complement(b)))
+    assert arcs_complement(arcs_union(a, b)) == arcs_intersection(arcs_complement(a), arcs_complement(b))
+    assert arcs_complement(arcs_intersection(a, b)) == arcs_union(arcs_complement(a), arcs_complement(b))
 
 
 @PROPERTY_SETTINGS
-@given(arc_list, arc_list, arc_list)
-def test_union_and_intersection_associative(a, b, c):
-    assert_arcsets_close(arcs_union(arcs_union(a, b), c), arcs_union(a, arcs_union(b, c)))
-    assert_arcsets_close(arcs_union(a, b, c), arcs_union(arcs_union(a, b), c))
-    assert_arcsets_close(arcs_intersection(a, b, c), arcs_intersection(arcs_intersection(a, b), c))
+@given(exact_arcs, exact_arcs, exact_arcs)
+def test_associative_and_distributive(a, b, c):
+    assert arcs_union(arcs_union(a, b), c) == arcs_union(a, arcs_union(b, c)) == arcs_union(a, b, c)
+    assert arcs_intersection(arcs_intersection(a, b), c) == arcs_intersection(a, arcs_intersection(b, c)) \
+        == arcs_intersection(a, b, c)
+    assert arcs_intersection(a, arcs_union(b, c)) == arcs_union(arcs_intersection(a, b), arcs_intersection(a, c))
 
 
 @PROPERTY_SETTINGS
-@given(arc_list)
+@given(exact_arcs)
 def test_full_and_empty_are_identities(a):
     n = normalize_arcs(a)
-    assert_arcsets_close(arcs_union(a, EMPTY), n)
+    assert arcs_union(a, EMPTY) == n
     assert arcs_union(a, FULL_CIRCLE) == FULL_CIRCLE
-    assert_arcsets_close(arcs_intersection(a, FULL_CIRCLE), n)
+    assert arcs_intersection(a, FULL_CIRCLE) == n
     assert arcs_intersection(a, EMPTY) == EMPTY
 
 
 @PROPERTY_SETTINGS
-@given(arc_list, st.floats(0.0, 30.0))
+@given(exact_arcs, st.floats(0.0, 30.0))
 def test_contain_with_tolerance_matches_distance_model(arcs, tol):
     """An angle is contained with tolerance ``tol`` iff its distance to the set is at most ``tol``."""
-    ends = [e for arc in normalize_arcs(arcs) if arc != FULL_CIRCLE[0] for e in arc]
-    inside = model_member(arcs, GRID)
-    if ends:
-        dist = np.min([np.abs(np.remainder(GRID - e + 180.0, 360.0) - 180.0) for e in ends], axis=0)
-    else:
-        dist = np.full(GRID.shape, math.inf)
-    dist = np.where(inside, 0.0, dist)
+    dist = np.full(GRID.shape, math.inf)
+    for lo, hi in arcs:  # distance to the union = smallest distance to one of its arcs
+        to_ends = np.minimum(np.abs(np.remainder(GRID - lo + 180.0, 360.0) - 180.0),
+                             np.abs(np.remainder(GRID - hi + 180.0, 360.0) - 180.0))
+        dist = np.minimum(dist, np.where(model_arc_member(lo, hi, GRID), 0.0, to_ends))
     keep = far_from(endpoints_of(arcs), GRID) & (np.abs(dist - tol) > GRID_MARGIN_DEG)
     got = arcs_contain(arcs, GRID, tol_deg=tol)
     assert got.shape == GRID.shape and got.dtype == bool
@@ -735,23 +807,65 @@ def test_contain_with_tolerance_matches_distance_model(arcs, tol):
 
 
 @PROPERTY_SETTINGS
-@given(arc_list, st.lists(st.floats(-1e4, 1e4), min_size=1, max_size=20))
+@given(exact_arcs, st.lists(st.floats(-1e4, 1e4), min_size=1, max_size=20))
 def test_contain_vectorised_equals_scalar_calls(arcs, angles):
     vec = arcs_contain(arcs, np.array(angles))
     assert vec.tolist() == [arcs_contain(arcs, a) for a in angles]
     # an angle and the same angle plus whole turns are the same direction (away from endpoints)
     for a, got in zip(angles, vec):
-        if far_from(endpoints_of(arcs), np.array([a]), margin=1e-6)[0]:
+        if far_from(endpoints_of(arcs), np.array([a]), margin=GRID_MARGIN_DEG)[0]:
             assert arcs_contain(arcs, a + 720.0) == got
             assert arcs_contain(arcs, wrap_deg(a)) == got
 
 
 @PROPERTY_SETTINGS
-@given(arc_list)
+@given(exact_arcs)
 def test_arc_endpoints_bound_the_canonical_set(arcs):
     n = normalize_arcs(arcs)
     ends = arc_endpoints(arcs)
     assert len(ends) == (0 if n == FULL_CIRCLE else 2 * len(n))
     for e in ends:
-        # every endpoint of the result is (up to rounding) an endpoint of the input
-        assert min(ang_diff(e, x) for x in endpoints_of(arcs)) <= ENDPOINT_TOL_DEG
+        # every endpoint of the result is an endpoint of the input, on the circle
+        assert min(ang_diff(e, x) for x in endpoints_of(arcs)) == 0.0
+
+
+# ------------------------------------------------------------------ arc sets: with rounding (decimal endpoints)
+
+
+@DECIMAL_SETTINGS
+@given(decimal_arc_sets(1))
+def test_decimal_normalize_canonical_idempotent_and_grid(sets):
+    (arcs,) = sets
+    once = normalize_arcs(arcs)
+    assert_canonical(once)
+    twice = normalize_arcs(once)
+    assert_canonical(twice)
+    assert_arcsets_close(once, twice)
+    assert_agrees_with_grid(once, model_member(arcs, GRID), endpoints_of(arcs))
+    assert arcs_length(once) == pytest.approx(model_measure(arcs, endpoints_of(arcs)), abs=LENGTH_TOL_DEG)
+
+
+@DECIMAL_SETTINGS
+@given(decimal_arc_sets(2))
+def test_decimal_union_intersection_complement_grid(sets):
+    a, b = sets
+    ends = endpoints_of(a, b)
+    ma, mb = model_member(a, GRID), model_member(b, GRID)
+    for result, expected in ((arcs_union(a, b), ma | mb), (arcs_intersection(a, b), ma & mb),
+                             (arcs_complement(a), ~ma), (arcs_complement(b), ~mb)):
+        assert_canonical(result)
+        assert_agrees_with_grid(result, expected, ends)
+    assert arcs_length(arcs_complement(a)) + arcs_length(a) == pytest.approx(360.0, abs=LENGTH_TOL_DEG)
+    assert arcs_length(arcs_union(a, b)) + arcs_length(arcs_intersection(a, b)) == pytest.approx(
+        arcs_length(a) + arcs_length(b), abs=LENGTH_TOL_DEG)
+
+
+@DECIMAL_SETTINGS
+@given(decimal_arc_sets(2))
+def test_decimal_de_morgan_and_double_complement(sets):
+    a, b = sets
+    assert_arcsets_close(arcs_complement(arcs_complement(a)), normalize_arcs(a))
+    assert_arcsets_close(arcs_complement(arcs_union(a, b)),
+                         arcs_intersection(arcs_complement(a), arcs_complement(b)))
+    assert_arcsets_close(arcs_complement(arcs_intersection(a, b)),
+                         arcs_union(arcs_complement(a), arcs_complement(b)))

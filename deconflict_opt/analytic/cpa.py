@@ -14,8 +14,9 @@ from numpy.typing import ArrayLike
 
 from ..encounter import Encounter, Pair
 
-CHUNK = 16384
-"""Pairs per block in the array kernels: keeps the temporaries in cache (2-3x faster)."""
+CHUNK = 8192
+"""Pairs per block in the array kernels: keeps the temporaries in cache (about 3x faster)."""
+TINY = np.finfo(float).tiny
 
 
 @dataclass(frozen=True)
@@ -38,14 +39,24 @@ class ClosestApproach:
 
 
 def _cpa_block(rx, ry, ux, uy, out_d, out_t) -> None:
-    uu = ux * ux + uy * uy
-    ru = rx * ux + ry * uy
-    moving = uu > 0.0
-    t = np.divide(-ru, uu, out=np.zeros_like(uu), where=moving)
+    """One cache-sized block, in place. ``|u|² + tiny`` is the zero-velocity guard: for ``u = 0``
+    exactly, ``r·u = 0`` and ``t`` is 0 (no 0/0); for any other ``u`` the tiny term vanishes in rounding."""
+    t = ux * ux
+    t += uy * uy
+    t += TINY
+    ru = rx * ux
+    ru += ry * uy
+    np.divide(ru, t, out=t)
+    np.negative(t, out=t)
     np.maximum(t, 0.0, out=t)
-    dx = rx + ux * t
-    dy = ry + uy * t
-    np.hypot(dx, dy, out=out_d)
+    dx = ux * t
+    dx += rx
+    dy = uy * t
+    dy += ry
+    dx *= dx
+    dy *= dy
+    dx += dy
+    np.sqrt(dx, out=out_d)
     out_t[...] = t
 
 
@@ -145,20 +156,35 @@ class DisturbanceMatrix:
 def pairwise_closest_approach(x: ArrayLike, y: ArrayLike, vx: ArrayLike, vy: ArrayLike):
     """All-pairs closest approach of N UAVs (state-based detection, vectorised by row blocks).
 
+    Each unordered pair is computed once (row blocks of the upper triangle), then mirrored
+    tile by tile (a whole-matrix transposed copy is cache-hostile and costs as much as the kernel).
     Returns ``(distance, time)`` as N×N arrays; the diagonal holds ``inf`` and 0.
     """
     x, y, vx, vy = (np.asarray(a, dtype=float).reshape(-1) for a in (x, y, vx, vy))
     n = x.size
     distance, time = np.empty((n, n)), np.empty((n, n))
-    rows = max(1, CHUNK // max(n, 1))
-    for s in range(0, n, rows):
-        e = min(n, s + rows)
-        block = (x[None, :] - x[s:e, None], y[None, :] - y[s:e, None],
-                 vx[None, :] - vx[s:e, None], vy[None, :] - vy[s:e, None])
-        _cpa_block(*block, distance[s:e], time[s:e])
+    s = 0
+    while s < n:
+        e = min(n, s + max(1, CHUNK // max(1, n - s)))
+        cols = slice(s, n)
+        block = (x[cols] - x[s:e, None], y[cols] - y[s:e, None], vx[cols] - vx[s:e, None], vy[cols] - vy[s:e, None])
+        _cpa_block(*block, distance[s:e, cols], time[s:e, cols])
+        s = e
+    for a in (distance, time):
+        _mirror_upper(a)
     np.fill_diagonal(distance, np.inf)
     np.fill_diagonal(time, 0.0)
     return distance, time
+
+
+def _mirror_upper(a: np.ndarray, tile: int = 128) -> None:
+    """Copy the upper triangle onto the lower one, in cache-sized tiles."""
+    n = a.shape[0]
+    for i in range(0, n, tile):
+        diag = a[i:i + tile, i:i + tile]
+        diag[...] = np.triu(diag) + np.triu(diag, 1).T
+        for j in range(i + tile, n, tile):
+            a[j:j + tile, i:i + tile] = a[i:i + tile, j:j + tile].T
 
 
 def disturbance_matrix(encounter: Encounter) -> DisturbanceMatrix:
