@@ -19,7 +19,7 @@ import numpy as np
 from ..encounter import Pair
 from ..angles import wrap_pm180_deg
 from .cone import SIDES, SIGN, CollisionCone
-from .nearest import _course_curve
+from .nearest import MARGIN_RTOL, _course_curve
 
 
 def _membership(pair: Pair, k1_deg, v1, k2_deg, v2):
@@ -78,7 +78,9 @@ def course_area_boundary(pair: Pair, samples: int = 1441) -> tuple[BoundaryCurve
         for sigma, kappa in ((1.0, 0.0), (-1.0, math.pi)):
             y = _course_curve(t, g, q, sigma, kappa)[0]
             k1, k2 = (t, y) if swap else (y, t)
-            on = cone.margin(other, k1, v1, k2, v2) > 0.0
+            # the other margin is strictly positive on the approaching part; at zero relative
+            # velocity (equal speeds, K1 = K2) both vanish and the point bounds nothing
+            on = cone.margin(other, k1, v1, k2, v2) > MARGIN_RTOL * (v1 + v2)
             x_deg, y_deg = np.mod(np.degrees(k1), 360.0), np.mod(np.degrees(k2), 360.0)
             curves += _segments(side, x_deg, y_deg, on, 180.0)
     return tuple(curves)

@@ -17,6 +17,14 @@ from ..encounter import Encounter, Pair
 CHUNK = 8192
 """Pairs per block in the array kernels: keeps the temporaries in cache (about 3x faster)."""
 TINY = np.finfo(float).tiny
+SEPARATION_RTOL = 1e-9
+"""A pair whose closest approach is within this relative error below ``d_min`` counts as separated:
+nearest safe manoeuvres lie exactly on ``D_min = d_min``, and rounding must not flag them."""
+
+
+def below_separation(distance, d_min):
+    """``D_min < d_min`` beyond rounding (the library's one test of a situational disturbance)."""
+    return np.asarray(distance) < np.asarray(d_min) * (1.0 - SEPARATION_RTOL)
 
 
 @dataclass(frozen=True)
@@ -130,7 +138,7 @@ class DisturbanceMatrix:
     time : ndarray
         ``t_cpa`` for each pair (diagonal: 0).
     dangerous : ndarray of bool
-        ``D_min < d_min`` (the pair has a situational disturbance).
+        ``D_min < d_min`` beyond rounding (:data:`SEPARATION_RTOL`): a situational disturbance.
     level : ndarray
         Disturbance level ``max(0, 1 - D_min / d_min)``: 0 without danger,
         1 on a collision course.
@@ -193,4 +201,4 @@ def disturbance_matrix(encounter: Encounter) -> DisturbanceMatrix:
     d_min = encounter.d_min
     level = np.clip(1.0 - distance / d_min, 0.0, 1.0)
     return DisturbanceMatrix(tuple(u.name for u in encounter.uavs), distance, time,
-                             distance < d_min, level, d_min)
+                             below_separation(distance, d_min), level, d_min)

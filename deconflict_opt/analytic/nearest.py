@@ -32,7 +32,7 @@ from ..encounter import Pair
 from ..errors import InvalidInputError
 from ..status import Status
 from .cone import SIDES, SIGN, CollisionCone
-from .cpa import closest_approach
+from .cpa import below_separation, closest_approach
 
 DEG = 180.0 / math.pi
 SCALAR_STARTS = 24
@@ -223,7 +223,7 @@ def _precheck(pair: Pair) -> tuple[Status, str] | None:
         return (Status.LOSS_OF_SEPARATION,
                 f"distance {pair.distance:.6g} m <= d_min {pair.d_min:.6g} m at t = 0: separation already lost")
     d = closest_approach(pair).distance
-    if d >= pair.d_min:
+    if not below_separation(d, pair.d_min):
         return Status.NO_CONFLICT, f"closest approach {d:.6g} m >= d_min {pair.d_min:.6g} m"
     return None
 
@@ -400,7 +400,7 @@ def nearest_safe_courses_batch(bearing_deg, distance, course1_deg, speed1, cours
     d0, _ = closest_approach_many(alpha, dist, k1d, v1, k2d, v2)
     lost = dist <= dmin
     status = np.where(lost, Status.LOSS_OF_SEPARATION.value,
-                      np.where(d0 >= dmin, Status.NO_CONFLICT.value, Status.OPTIMAL.value))
+                      np.where(below_separation(d0, dmin), Status.OPTIMAL.value, Status.NO_CONFLICT.value))
     work = status == Status.OPTIMAL.value
     course1, course2 = np.mod(k1d, 360.0), np.mod(k2d, 360.0)
     cost, side = np.zeros_like(dist), np.zeros(dist.shape, dtype=int)
