@@ -1,0 +1,45 @@
+"""Meta-tests of the public API: documented, light to import, doctests true."""
+
+import doctest
+import importlib
+import inspect
+import pkgutil
+import subprocess
+import sys
+
+import pytest
+
+import deconflict_opt
+from deconflict_opt import analytic
+
+MODULES = sorted(m.name for m in pkgutil.walk_packages(deconflict_opt.__path__, "deconflict_opt."))
+
+
+def _public(module):
+    return [(name, getattr(module, name)) for name in module.__all__]
+
+
+@pytest.mark.parametrize("name,obj", _public(deconflict_opt) + _public(analytic), ids=lambda x: str(x)[:40])
+def test_every_public_name_is_documented(name, obj):
+    if inspect.ismodule(obj) or inspect.isclass(obj) or callable(obj):
+        assert inspect.getdoc(obj), f"{name} has no docstring"
+
+
+@pytest.mark.parametrize("module", MODULES)
+def test_doctests(module):
+    mod = importlib.import_module(module)
+    result = doctest.testmod(mod, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert result.failed == 0
+
+
+def test_import_is_light_and_analytic_needs_numpy_only():
+    code = ("import sys, deconflict_opt, deconflict_opt.analytic, deconflict_opt.braking;"
+            "heavy = [m for m in ('casadi', 'scipy', 'matplotlib', 'control', 'qpsolvers', 'osqp') if m in sys.modules];"
+            "print(','.join(heavy))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert out == ""
+
+
+def test_unknown_attribute():
+    with pytest.raises(AttributeError):
+        deconflict_opt.does_not_exist  # noqa: B018
