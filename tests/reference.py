@@ -2,22 +2,34 @@
 
 Written from the definitions only (DESIGN.md §2-§3), sharing no code with
 ``deconflict_opt.analytic``: closest approach from first principles, a dense
-grid over the decision box, then a local polish by rays from the initial point.
+grid over the decision box, then a local polish.
 
 Every problem is put in *offset* coordinates ``y = (y1, y2)``: the decision
 variables minus their initial values, scaled so that the cost is the Euclidean
 norm ``|y|`` (course offsets in degrees wrapped to [-180, 180], speed offsets in
 m/s, or m/s divided by ``speed_per_degree``). The initial point ``y = 0`` is
-dangerous; the answer is the infimum of ``|y|`` over the closed feasible set.
+dangerous; the answer is the infimum of ``|y|`` over the closed feasible set
+(safe by the formula, inside the box, outside the forbidden sectors).
 
-Polish. For a direction ``θ`` let ``s(θ)`` be where the ray ``s (cos θ, sin θ)``
-first enters the feasible set; the optimum is ``min_θ s(θ)``. Starting from the
-directions of the cheapest feasible grid points, ``θ`` is zoomed in on (many
-rays per level, vectorised), ``s(θ)`` is found by sampling the ray up to the best
-cost so far and bisecting the first infeasible -> feasible step. Rays are only
-sampled below the best cost found, so the answer only ever improves, and it is
-always a point that the predicate itself declared feasible (an upper bound that
-the library must not beat by more than rounding).
+Grid. A coarse grid over the whole box gives an upper bound ``c``; every cheaper
+point lies in ``|y_i| <= c``, which is then gridded densely (limit lines such as
+sector edges are always grid lines).
+
+Polish, interior. For a direction ``θ`` let ``s(θ)`` be where the ray
+``s (cos θ, sin θ)`` first enters the feasible set; the optimum is ``min_θ s(θ)``.
+Starting from the directions of the few cheapest feasible grid points (in
+different places), ``θ`` is zoomed in on (65 rays per level, vectorised); ``s(θ)``
+is found by sampling the ray (uniformly, and geometrically densely around the
+best cost so far) and bisecting the first infeasible -> feasible step. The best
+only ever improves, and it is always a point the predicate declared feasible.
+
+Polish, limits. Near a corner of a limit line and the safety boundary the
+feasible set is a thin wedge that rays barely cross, so every limit line is
+searched on its own as well (1-D: the foot of the perpendicular if feasible,
+else the nearest end of a feasible run, by bisection).
+
+The result is an upper bound on the infimum that is reached by a verified
+feasible point; the tests require the library to match it to 1e-6 both ways.
 """
 
 from __future__ import annotations
@@ -99,7 +111,8 @@ RAYS = 65
 RAY_SAMPLES = 16
 """Uniform samples along each ray, from 0 to the best cost so far."""
 GEOMETRIC_SAMPLES = 24
-"""Extra samples at ``best * (1 - 2^-k)``: rays that barely beat the best are bracketed tightly."""
+"""Extra samples at ``best * (1 - 2^-k)`` and ``best * (1 + window * 2^-k)``: rays whose entry is
+close to the best (either side) are bracketed tightly."""
 BISECTION_RTOL = 1e-13
 """Bisection stops at this bracket relative to the cost: far below the tests' 1e-6 deg."""
 LEVEL_RTOL = 1e-4
@@ -110,12 +123,16 @@ moves a start by about one grid cell."""
 STOP_ABS = 1e-10
 """deg: a start has converged when the rays either side of its best are this close to it."""
 MAX_BISECTIONS = 60
+"""Safety cap (the brackets start at <= cost / 15 and stop at BISECTION_RTOL: < 40 steps)."""
 ZOOM = 8.0
-"""Window shrink per level; the ray spacing is window / 32, so a minimum off-centre by up to 4x is kept."""
-MIN_WINDOW = 1e-10
-"""Stop zooming when the angular half-window (rad) is below this: at most ~1e-10 * cost of error
-even at a kink of the feasible boundary."""
+"""Window shrink per level (when the best ray did not move far); the ray spacing is window / 32,
+so the next window still spans 4 ray spacings either side of the new best."""
+MIN_WINDOW = 1e-8
+"""Stop zooming when the angular half-window (rad) is below this. On the smooth safety boundary
+the error is then ~cost * 1e-19; corners with limit lines are the line search's job, and even at
+a corner this leaves at most ~cost * 1e-9."""
 MAX_LEVELS = 80
+"""Safety cap on zoom levels (typically 5-15)."""
 
 
 @dataclass(frozen=True)
@@ -136,7 +153,7 @@ def _grid(lo, hi, step, extra=()):
     return np.unique(np.concatenate([g, extra]))
 
 
-def nearest_feasible(feasible, box, steps, extra1=(), extra2=(), theta_range=None):
+def nearest_feasible(feasible, box, steps, lines1=(), lines2=(), theta_range=None):
     """Infimum of ``|y|`` over ``{y in box : feasible(y1, y2)}``.
 
     Parameters
@@ -147,13 +164,16 @@ def nearest_feasible(feasible, box, steps, extra1=(), extra2=(), theta_range=Non
         Box of offsets containing 0.
     steps : (h1, h2)
         Grid steps.
-    extra1, extra2 : sequences
-        Extra grid lines (limits such as sector edges) so that thin allowed slivers are sampled.
+    lines1, lines2 : sequences
+        Limit lines ``y1 = c`` and ``y2 = c`` (box edges, sector edges). They are added to the
+        grid (so that thin allowed slivers are sampled) and searched on their own, because
+        near a corner of a limit and the safety boundary the feasible set is a thin wedge that
+        rays from the origin barely cross.
     theta_range : (lo, hi) or None
-        Directions of rays that can stay in the box (speeds only decrease); the two limiting
-        rays are always tried.
+        Directions of rays that can stay in the box (speeds only decrease).
     """
     (a1, b1), (a2, b2) = box
+    extra1, extra2 = lines1, lines2
 
     def cheapest(lo1, hi1, lo2, hi2, h1, h2):
         g1 = _grid(lo1, hi1, h1, extra1)
@@ -254,9 +274,75 @@ def nearest_feasible(feasible, box, steps, extra1=(), extra2=(), theta_range=Non
         window = np.where(done, window, np.where(better & (moved > window / ZOOM), window, window / ZOOM))
     i = int(np.argmin(best))
     y = (float(best_y1[i]), float(best_y2[i]))
+    cost = float(best[i])
+    line_cost, point = _line_search(feasible, lines1, lines2, box, cost)
+    if line_cost < cost:
+        cost, y = line_cost, point
     # The polished point must itself satisfy the predicate.
     assert bool(np.all(feasible(np.array([y[0]]), np.array([y[1]])))), "reference polish left the feasible set"
     return Reference(float(math.hypot(*y)), y[0], y[1], float(c[0]), len(chosen))
+
+
+LINE_SAMPLES = 4001
+"""Samples along each limit line (within the disc of the best cost so far)."""
+LINE_BISECTIONS = 50
+
+
+def _line_search(feasible, lines1, lines2, box, best):
+    """Cheapest feasible point on the limit lines ``y1 = c`` (``lines1``) and ``y2 = c`` (``lines2``).
+
+    On a line the cost ``hypot(c, t)`` grows with ``|t|`` (``t`` the other coordinate), so the
+    optimum there is the foot ``t = 0`` if feasible, else the end nearest to it of a feasible run:
+    the nearest feasible sample on each side of the foot is bisected against its (infeasible)
+    neighbour towards the foot. Only the part of each line cheaper than ``best`` is sampled.
+    Returns ``(cost, (y1, y2))``, or ``(inf, None)``.
+    """
+    (a1, b1), (a2, b2) = box
+    spec = [(0, v, (a2, b2)) for v in lines1] + [(1, v, (a1, b1)) for v in lines2]
+    spec = [(axis, v, span) for axis, v, span in spec if abs(v) < best]
+    if not spec:
+        return math.inf, None
+    axis = np.array([a for a, _, _ in spec])
+    c = np.array([v for _, v, _ in spec], dtype=float)
+    reach = np.sqrt(best * best - c * c)
+    lo = np.maximum([span[0] for _, _, span in spec], -reach)
+    hi = np.minimum([span[1] for _, _, span in spec], reach)
+    keep = lo <= hi
+    axis, c, lo, hi = axis[keep], c[keep], lo[keep], hi[keep]
+    if not c.size:
+        return math.inf, None
+    t = lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, LINE_SAMPLES)
+    t = np.sort(np.hstack([t, np.clip(0.0, lo, hi)[:, None]]), axis=1)  # the foot is a sample
+    vertical = (axis == 0)[:, None]
+    cc = np.broadcast_to(c[:, None], t.shape)
+    f = np.broadcast_to(feasible(np.where(vertical, cc, t), np.where(vertical, t, cc)), t.shape)
+    rows = np.arange(c.size)
+    goods, bads, refine, found = [], [], [], []
+    for side in (1, -1):  # nearest feasible sample with t >= 0, then with t <= 0
+        key = np.where(f & (side * t >= 0.0), np.abs(t), np.inf)
+        j = np.argmin(key, axis=1)
+        inner = np.clip(j - side, 0, t.shape[1] - 1)  # its neighbour towards the foot
+        found.append(np.isfinite(key[rows, j]))
+        goods.append(t[rows, j])
+        bads.append(t[rows, inner])
+        refine.append(found[-1] & (side * t[rows, j] > 0.0) & ~f[rows, inner])
+    c2, vertical2 = np.concatenate([c, c]), np.concatenate([axis == 0, axis == 0])
+    good, bad = np.concatenate(goods), np.concatenate(bads)
+    refine, found = np.concatenate(refine), np.concatenate(found)
+    for _ in range(LINE_BISECTIONS):
+        if not refine.any():
+            break
+        mid = 0.5 * (good + bad)
+        fm = np.broadcast_to(feasible(np.where(vertical2, c2, mid), np.where(vertical2, mid, c2)), mid.shape)
+        good = np.where(refine & fm, mid, good)
+        bad = np.where(refine & ~fm, mid, bad)
+        refine &= np.abs(good - bad) > BISECTION_RTOL * best
+    cost = np.where(found, np.hypot(c2, good), np.inf)
+    k = int(np.argmin(cost))
+    if not np.isfinite(cost[k]):
+        return math.inf, None
+    point = (float(c2[k]), float(good[k])) if vertical2[k] else (float(good[k]), float(c2[k]))
+    return float(cost[k]), point
 
 
 # ------------------------------------------------------------- the problems
@@ -267,6 +353,16 @@ COURSE_STEP_KV = 0.25
 """Course grid step of the (course, speed) problem, degrees (one course dimension only)."""
 SPEED_POINTS = 401
 """Grid points per speed dimension."""
+
+
+EDGE_NUDGE = 1e-11
+"""deg: sector-edge lines are also searched this far to either side, because ``k + (edge - k)``
+may round into the forbidden side of an edge; the cost error is at most this."""
+
+
+def _edge_lines(sectors, course):
+    """Offsets of the sector edges from a course, each nudged both ways as well."""
+    return [float(wrap180(e - course)) + d for arc in sectors for e in arc for d in (-EDGE_NUDGE, 0.0, EDGE_NUDGE)]
 
 
 def _relative_position(bearing_deg, distance):
@@ -288,10 +384,8 @@ def courses(bearing_deg, distance, k1, v1, k2, v2, d_min, forbidden1=(), forbidd
             ok &= ~strictly_forbidden(k2 + y2, forbidden2)
         return ok
 
-    edges1 = [float(wrap180(e - k1)) for arc in forbidden1 for e in arc]
-    edges2 = [float(wrap180(e - k2)) for arc in forbidden2 for e in arc]
     ref = nearest_feasible(feasible, ((-180.0, 180.0), (-180.0, 180.0)), (COURSE_STEP, COURSE_STEP),
-                           edges1, edges2)
+                           _edge_lines(forbidden1, k1), _edge_lines(forbidden2, k2))
     return ref, (k1 + ref.y1) % 360.0, (k2 + ref.y2) % 360.0
 
 
@@ -307,7 +401,8 @@ def speeds(bearing_deg, distance, k1, v1, k2, v2, d_min, min1=0.0, min2=0.0):
         return ok & (y1 >= box[0][0]) & (y1 <= 0.0) & (y2 >= box[1][0]) & (y2 <= 0.0)
 
     steps = (max(v1 - min1, 1e-12) / (SPEED_POINTS - 1), max(v2 - min2, 1e-12) / (SPEED_POINTS - 1))
-    ref = nearest_feasible(feasible, box, steps, theta_range=(-math.pi, -0.5 * math.pi))
+    ref = nearest_feasible(feasible, box, steps, (box[0][0], 0.0), (box[1][0], 0.0),
+                           theta_range=(-math.pi, -0.5 * math.pi))
     return ref, v1 + ref.y1, v2 + ref.y2
 
 
@@ -325,8 +420,7 @@ def course_speed(bearing_deg, distance, k1, v1, k2, v2, d_min, speed_per_degree,
             ok &= ~strictly_forbidden(k1 + y1, forbidden1)
         return ok
 
-    edges1 = [float(wrap180(e - k1)) for arc in forbidden1 for e in arc]
     steps = (COURSE_STEP_KV, max(-lo2, 1e-12) / (SPEED_POINTS - 1))
-    ref = nearest_feasible(feasible, ((-180.0, 180.0), (lo2, 0.0)), steps, edges1,
-                           theta_range=(-math.pi, 0.0))
+    ref = nearest_feasible(feasible, ((-180.0, 180.0), (lo2, 0.0)), steps, _edge_lines(forbidden1, k1),
+                           (lo2, 0.0), theta_range=(-math.pi, 0.0))
     return ref, (k1 + ref.y1) % 360.0, v2 + ref.y2 * speed_per_degree

@@ -137,7 +137,21 @@ def _coarse_feasible(feasible_offsets, box, n1, n2, exclude_origin_corner=None):
 
 # Courses ------------------------------------------------------------------------------------
 
-COURSE_PAIRS = _dangerous_pairs(20240611, N_COURSES)
+def _equal_speeds_nearly_parallel(seed, n):
+    """Equal speeds and courses a few degrees apart: u is small, and the nearest safe point is often
+    on the diagonal K1 = K2 (u = 0, distance held), which is safe only exactly there."""
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        d_min, v, k1 = rng.uniform(200.0, 2000.0), rng.uniform(3.0, 60.0), rng.uniform(0.0, 360.0)
+        p = Pair(rng.uniform(0.0, 360.0), d_min * rng.uniform(1.05, 3.0), k1, v,
+                 k1 + rng.choice([-1.0, 1.0]) * rng.uniform(0.5, 10.0), v, d_min)
+        if _dangerous(p):
+            out.append(p)
+    return out
+
+
+COURSE_PAIRS = _dangerous_pairs(20240611, N_COURSES) + _equal_speeds_nearly_parallel(99, 12)
 
 
 @dataclass(frozen=True)
@@ -226,7 +240,7 @@ def check_courses(pair, result, reference, forbidden1=(), forbidden2=()):
     assert 0.0 <= result.course1_deg < 360.0 and 0.0 <= result.course2_deg < 360.0, msg
 
 
-@pytest.mark.parametrize("i", range(N_COURSES))
+@pytest.mark.parametrize("i", range(len(COURSE_PAIRS)))
 def test_courses_match_brute_force(i):
     check_courses(COURSE_PAIRS[i], course_result(i), course_reference(i))
 
@@ -264,6 +278,7 @@ def test_course_cases_cover_the_regimes():
     assert sum(p.speed2 > 4 * p.speed1 for p in pairs) >= 30
     assert sum(p.speed1 > 4 * p.speed2 for p in pairs) >= 30
     assert sum(min(p.speed1, p.speed2) < 0.5 for p in pairs) >= 30
+    assert len(pairs) >= N_COURSES and all(_dangerous(p) for p in pairs)
 
 
 # Batch ---------------------------------------------------------------------------------------
@@ -482,6 +497,15 @@ def _course_speed_cases(seed):
             feasible.append(case)
         elif len(infeasible) < N_INFEASIBLE:
             infeasible.append(case)
+    # In trail on the same course, UAV 2 behind and faster; speed is cheap, so the optimum is to
+    # brake UAV 2 to exactly the speed of UAV 1 (u = 0, distance held).
+    for _ in range(8):
+        d_min, course = rng.uniform(200.0, 2000.0), rng.uniform(0.0, 360.0)
+        slow, fast = rng.uniform(3.0, 20.0), rng.uniform(25.0, 60.0)
+        offset = rng.uniform(-0.8, 0.8) * 180.0 / math.pi * math.asin(1.0 / 6.0)
+        p = Pair(course + 180.0 + offset, d_min * rng.uniform(1.5, 5.0), course, slow, course, fast, d_min)
+        assert _dangerous(p), p
+        feasible.append(CourseSpeedCase(p, rng.uniform(2.0, 5.0), (), 0.0))
     return feasible, infeasible
 
 
@@ -514,7 +538,7 @@ def check_course_speed(case, result, reference):
     assert abs(cost - result.cost) <= CONSISTENCY_TOL, f"reported cost != cost of the point ({cost!r})" + msg
 
 
-@pytest.mark.parametrize("i", range(N_COURSE_SPEED))
+@pytest.mark.parametrize("i", range(len(COURSE_SPEED_CASES)))
 def test_course_speed_matches_brute_force(i):
     case = COURSE_SPEED_CASES[i]
     result = nearest_safe_course_speed(case.pair, case.speed_per_degree, case.forbidden1, case.min2)
@@ -527,6 +551,52 @@ def test_course_speed_coarsely_infeasible(i):
     case = COURSE_SPEED_INFEASIBLE[i]
     result = nearest_safe_course_speed(case.pair, case.speed_per_degree, case.forbidden1, case.min2)
     check_course_speed(case, result, _course_speed_reference(case))
+
+
+# Regressions ----------------------------------------------------------------------------------
+# Found by this file (drawn above as COURSE_PAIRS[103], SPEED_CASES[201], [208], [209]) against the
+# library before commit d390a77 ("snap zero-relative-velocity optima"): the optimum is the point
+# u = v2 - v1 = 0 (equal speeds and courses), which is safe only exactly (D_min = D there, while
+# D_min < d_min on one side arbitrarily close). The library returned courses / speeds one ulp
+# apart, so the relative velocity was ~1e-15 m/s in a dangerous direction: status OPTIMAL with
+# d_cpa = 191.6 m < d_min = 586.5 m (courses, scalar and batch) and d_cpa 554.4 / 36.2 / 153.4 m
+# (speeds, reason "the distance is held"). Fixed since; kept as plain regression tests.
+
+DIAGONAL_PAIR = Pair(bearing_deg=106.33574902589797, distance=681.3172779000762, course1_deg=10.287666369779082,
+                     speed1=22.660745069992537, course2_deg=6.739543836448099, speed2=22.660745069992537,
+                     d_min=586.5020901166508)
+
+MATCHED_SPEED_PAIRS = [
+    Pair(bearing_deg=195.7127293234389, distance=2944.4787991305298, course1_deg=16.418772489090617,
+         speed1=14.39481711830508, course2_deg=16.418772489090617, speed2=38.586419826074085, d_min=1251.6134470874672),
+    Pair(bearing_deg=200.6655336595786, distance=931.2948833781878, course1_deg=201.22736181125282,
+         speed1=52.56412297500827, course2_deg=201.22736181125282, speed2=8.485716626965244, d_min=355.8690372489391),
+    Pair(bearing_deg=118.85772832453239, distance=3834.555844731001, course1_deg=292.34409313068704,
+         speed1=12.636889508286776, course2_deg=292.34409313068704, speed2=36.77052056751936, d_min=1447.5424999728257),
+]
+
+
+def test_regression_equal_speeds_optimum_on_the_diagonal():
+    p = DIAGONAL_PAIR
+    r = nearest_safe_courses(p)
+    reference = ref.courses(p.bearing_deg, p.distance, p.course1_deg, p.speed1, p.course2_deg, p.speed2, p.d_min)
+    check_courses(p, r, reference)
+    # The infimum is the diagonal point: cost |ΔK| / √2.
+    assert r.cost == pytest.approx(abs(p.course1_deg - p.course2_deg) / math.sqrt(2.0), abs=COST_TOL)
+    assert r.d_cpa >= p.d_min * (1.0 - SAFETY_RTOL), r
+    batch = _batch([p])
+    d = d_of(p, course1_deg=batch.course1_deg[0], course2_deg=batch.course2_deg[0])
+    assert batch.status[0] == "optimal" and abs(batch.cost[0] - r.cost) <= BATCH_COST_TOL, batch
+    assert d >= p.d_min * (1.0 - SAFETY_RTOL) and batch.d_cpa[0] >= p.d_min * (1.0 - SAFETY_RTOL), (batch, d)
+
+
+@pytest.mark.parametrize("pair", MATCHED_SPEED_PAIRS, ids=range(len(MATCHED_SPEED_PAIRS)))
+def test_regression_parallel_courses_speeds_matched(pair):
+    case = SpeedCase(pair, 0.0, 0.0)
+    r = nearest_safe_speeds(pair)
+    check_speeds(case, r, _speed_reference(case))
+    assert r.cost == pytest.approx(abs(pair.speed1 - pair.speed2), abs=COST_TOL)
+    assert r.d_cpa >= pair.d_min * (1.0 - SAFETY_RTOL), r
 
 
 # The reference itself --------------------------------------------------------------------------
