@@ -16,13 +16,14 @@ measure zero only, which is how conflict bands treat their boundaries.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from typing import TypeAlias
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .errors import InvalidInputError, InvalidTypeError
+from . import _checks
+from .errors import InvalidTypeError
 
 Arc: TypeAlias = tuple[float, float]
 ArcSet: TypeAlias = tuple[Arc, ...]
@@ -77,12 +78,9 @@ def _to_intervals(arcs: Iterable[Arc]) -> list[tuple[float, float]]:
     """
     pieces: list[tuple[float, float]] = []
     for arc in arcs:
-        try:
-            lo, hi = (float(x) for x in arc)
-        except (TypeError, ValueError) as exc:
-            raise InvalidTypeError(f"an arc must be a pair (lo_deg, hi_deg) of numbers, got {arc!r}") from exc
-        if not (math.isfinite(lo) and math.isfinite(hi)):
-            raise InvalidInputError(f"arc endpoints must be finite, got {(lo, hi)!r}")
+        if isinstance(arc, (str, bytes)) or not isinstance(arc, Sequence) or len(arc) != 2:
+            raise InvalidTypeError(f"an arc must be a pair (lo_deg, hi_deg), got {arc!r}")
+        lo, hi = (_checks.real(f"arc {arc!r} endpoint", x) for x in arc)
         if hi - lo >= 360.0:
             return [(0.0, 360.0)]
         start, end = float(wrap_deg(lo)), float(wrap_deg(hi))

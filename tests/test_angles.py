@@ -14,6 +14,7 @@ the whole circle when the span ``hi - lo`` is a full turn or more.
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -73,8 +74,8 @@ ambiguous, and the library rounds them by ~1e-13 deg)."""
 
 LATTICE_DEG = 1e-7
 """Arc endpoints in the property tests lie on this lattice, so distinct endpoints are >= 1e-7 apart:
-well above the endpoint rounding, so arcs never degenerate to sub-ulp widths (that case, which
-exposes a bug, is tested explicitly below)."""
+well above the endpoint rounding, so arcs never degenerate to sub-ulp widths (those cases are
+explicit regression tests)."""
 
 MIN_WIDTH_DEG = 1e-6
 """Random arcs are either empty (span exactly 0 mod 360), full (span >= 360) or at least this wide,
@@ -186,11 +187,12 @@ def assert_agrees_with_grid(result, expected_mask: np.ndarray, endpoints) -> Non
 #   difference, sum and wrap the library computes is exact. The set algebra must then hold exactly
 #   (``==``), shared endpoints and adjacency included.
 # * "decimal" arcs have endpoints on a 1e-7 deg lattice (not representable in binary), all distinct on
-#   the circle, so the library's rounding is exercised but can never close or open a gap between
-#   different endpoints; results are compared to ENDPOINT_TOL_DEG.
+#   the circle, so wrapping rounds; the library keeps endpoints as given (once wrapped), so the
+#   identities that only move endpoints around (idempotence, double complement, A | ~A) must hold
+#   exactly, and the rest to ENDPOINT_TOL_DEG.
 #
-# Neither contains zero-width arcs (lo == hi mod 360); those, and the floating-point cases where
-# rounding does change the result, are explicit tests above the properties.
+# Exact arcs include zero-width arcs (lo == hi mod 360: empty sets); the floating-point and
+# degenerate cases that were once wrong are explicit regression tests above the properties.
 
 BINARY_LATTICE_DEG = 2.0 ** -10
 
@@ -202,10 +204,18 @@ exact_endpoint = st.one_of(
 
 
 def _non_degenerate(arc) -> bool:
+    """Full, zero-width, or clear of both 0 and 360 by MIN_WIDTH_DEG, judged on the floats' exact values.
+
+    (``(360.0000001, 1e-7)`` looks zero-width, but the float 360.0000001 is 360 + 1.0000002e-7: the arc
+    is a full turn minus 2e-14 deg. Such ill-conditioned slivers are excluded, and the float span the
+    models compute must agree with the exact one.)
+    """
     lo, hi = arc
-    span = hi - lo
-    width = span % 360.0
-    return span >= 360.0 or MIN_WIDTH_DEG <= width <= 360.0 - MIN_WIDTH_DEG
+    span = Fraction(hi) - Fraction(lo)
+    width = span % 360
+    float_span = hi - lo
+    return ((span >= 360 and float_span >= 360.0) or (width == 0 and float_span % 360.0 == 0.0)
+            or (MIN_WIDTH_DEG <= width <= 360 - MIN_WIDTH_DEG and float_span < 360.0))
 
 
 @st.composite
@@ -237,6 +247,16 @@ def _decimal_arc_sets(draw, how_many: int):
 
 def decimal_arc_sets(how_many: int):
     return _decimal_arc_sets(how_many)
+
+
+@st.composite
+def shared_decimal_arcs(draw):
+    """Arcs whose decimal endpoints come from a small pool, so that they touch and repeat."""
+    pool = draw(st.lists(st.integers(-7_200_000_000, 7_200_000_000).map(lambda k: k * LATTICE_DEG),
+                         min_size=1, max_size=4))
+    pool += [x + 360.0 for x in pool]  # the same directions written another way
+    end = st.sampled_from(pool)
+    return draw(st.lists(st.tuples(end, end).filter(_non_degenerate), max_size=5))
 
 
 PROPERTY_SETTINGS = settings(max_examples=200, deadline=None)
@@ -316,16 +336,16 @@ def test_wrap_pm180_deg_edge_cases(angle, expected):
     assert abs(got - expected) <= WRAP_TOL_DEG or abs(got) == 180.0  # only +-180 may flip sign
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: wrap_pm180_deg computes 180 - x first, which loses the 180 "
-                                       "once ulp(x) > 4 (|x| >= 2**55 ~ 3.6e16): 1e20 wraps to 100, not -80")
+# Regression test, was a bug (fixed in the library): wrap_pm180_deg computes 180 - x first, which loses
+# the 180 once ulp(x) > 4 (|x| >= 2**55 ~ 3.6e16): 1e20 wraps to 100, not -80
 @pytest.mark.parametrize(("angle", "expected"), [(1e20, -80.0), (1e300, 0.0), (1e17 + 180.0, 96.0)])
 def test_wrap_pm180_deg_huge_values(angle, expected):
     # 1e20 mod 360 = 280 exactly (wrap_deg gets it right), so the difference is -80.
     assert wrap_pm180_deg(angle) == pytest.approx(expected, abs=WRAP_TOL_DEG)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: wrap_pi computes pi - x first; for x = 1e20 the result is "
-                                       "off by pi from wrap_2pi(x) (same cause as wrap_pm180_deg)")
+# Regression test, was a bug (fixed in the library): wrap_pi computes pi - x first; for x = 1e20 the
+# result is off by pi from wrap_2pi(x) (same cause as wrap_pm180_deg)
 def test_wrap_pi_huge_value_consistent_with_wrap_2pi():
     x = 1e20
     r = wrap_2pi(x)  # 1.8955899103166374, exact fmod by the float 2*pi
@@ -597,82 +617,89 @@ def test_non_finite_arcs_rejected(bad):
         arcs_contain(bad, 0.0)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: angles raises a plain ValueError/TypeError for bad arcs, not the "
-                                       "library's InvalidInputError/InvalidTypeError (errors.py contract)")
-@pytest.mark.parametrize("bad", [[(math.nan, 10.0)], [("north", 10.0)]])
+# Regression test, was a bug (fixed in the library): angles raises a plain ValueError/TypeError for bad
+# arcs, not the library's InvalidInputError/InvalidTypeError (errors.py contract)
+@pytest.mark.parametrize("bad", [[(math.nan, 10.0)], [("north", 10.0)], [(10.0,)], [(1.0, 2.0, 3.0)], [None]])
 def test_bad_arcs_raise_library_errors(bad):
     with pytest.raises((InvalidInputError, InvalidTypeError)) as info:
         normalize_arcs(bad)
     assert isinstance(info.value, DeconflictError)
 
 
-# ------------------------------------------------------------------ arc sets: known bugs (explicit inputs)
+# Regression test, was a bug: numeric strings, bools and bytes were accepted as arc endpoints
+@pytest.mark.parametrize("bad", [[("10", 20.0)], [(True, 20.0)], [(10.0, b"20")]])
+def test_non_numeric_arc_endpoints_rejected(bad):
+    with pytest.raises(InvalidTypeError):
+        normalize_arcs(bad)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: a wrap-around arc one ulp short of a full turn has its width "
-                                       "computed as wrap_deg(hi - lo) = wrap_deg(-1.4e-14) = 0, so it is read "
-                                       "as empty; arcs_complement produces such arcs")
+# ------------------------------------------------------------------ arc sets: floating-point and degenerate cases (regressions)
+
+
+# Regression test, was a bug (fixed in the library): a wrap-around arc one ulp short of a full turn has
+# its width computed as wrap_deg(hi - lo) = wrap_deg(-1.4e-14) = 0, so it is read as empty;
+# arcs_complement produces such arcs
 def test_nearly_full_arc_from_complement_is_not_empty():
     tiny = ((100.0, 100.00000000000001),)  # one ulp wide
     rest = arcs_complement(tiny)  # ((100.00000000000001, 100.0),): the rest of the circle
-    assert arcs_length(rest) == pytest.approx(360.0, abs=LENGTH_TOL_DEG)  # got 0.0
-    assert arcs_contain(rest, 200.0)  # got False
-    assert normalize_arcs(rest) == rest  # got ()
+    assert arcs_length(rest) == pytest.approx(360.0, abs=LENGTH_TOL_DEG)  # was 0.0
+    assert arcs_contain(rest, 200.0)  # was False
+    assert normalize_arcs(rest) == rest  # was ()
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: same cause at north: complement of ((0, 1e-15),) is "
-                                       "((1e-15, 0.0),), whose length is 0 and whose complement is FULL_CIRCLE")
+# Regression test, was a bug (fixed in the library): same cause at north: complement of ((0, 1e-15),) is
+# ((1e-15, 0.0),), whose length is 0 and whose complement is FULL_CIRCLE
 def test_complement_of_complement_of_sliver_at_north():
     sliver = ((0.0, 1e-15),)
     rest = arcs_complement(sliver)
-    assert arcs_length(rest) == pytest.approx(360.0, abs=LENGTH_TOL_DEG)  # got 0.0
-    assert arcs_complement(rest) == sliver  # got FULL_CIRCLE
+    assert arcs_length(rest) == pytest.approx(360.0, abs=LENGTH_TOL_DEG)  # was 0.0
+    assert arcs_complement(rest) == sliver  # was FULL_CIRCLE
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: normalize_arcs recomputes hi as (wrap(lo) + wrap(hi - lo)) - 360 "
-                                       "for arcs through north, perturbing it in the last bits: (11.0, 0.9) "
-                                       "comes back as (11.0, 0.8999999999999773)")
+# Regression test, was a bug (fixed in the library): normalize_arcs recomputes hi as (wrap(lo) + wrap(hi
+# - lo)) - 360 for arcs through north, perturbing it in the last bits: (11.0, 0.9) comes back as (11.0,
+# 0.8999999999999773)
 def test_canonical_wraparound_arc_is_a_fixed_point():
     assert normalize_arcs([(11.0, 0.9)]) == ((11.0, 0.9),)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: normalize_arcs is not exactly idempotent (same rounding): "
-                                       "((300.40424762202997, 288.18493551883347),) -> hi 288.1849355188335")
+# Regression test, was a bug (fixed in the library): normalize_arcs is not exactly idempotent (same
+# rounding): ((300.40424762202997, 288.18493551883347),) -> hi 288.1849355188335
 def test_normalize_exactly_idempotent():
     once = normalize_arcs([(660.40424762203, 626.3176839400933), (-478.81976980565736, -431.81506448116653)])
     assert normalize_arcs(once) == once
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: the union of an arc set and its complement is not the full circle "
-                                       "for decimal endpoints: re-splitting the complement's arc through north "
-                                       "(start + width - 360) ends a few ulps short, leaving a sub-ulp gap; the "
-                                       "resulting nearly-full arc is then read as empty (see above)")
+# Regression test, was a bug (fixed in the library): the union of an arc set and its complement is not
+# the full circle for decimal endpoints: re-splitting the complement's arc through north (start + width
+# - 360) ends a few ulps short, leaving a sub-ulp gap; the resulting nearly-full arc is then read as
+# empty (see above)
 @pytest.mark.parametrize("arcs", [[(111.7, 262.7)], [(10.1, 20.2)], [(0.4, 177.7)]])
 def test_union_with_complement_is_full_circle_decimal(arcs):
     union = arcs_union(arcs, arcs_complement(arcs))
-    # e.g. (111.7, 262.7): got ((111.7, 111.69999999999999),), of length 0.0
+    # e.g. (111.7, 262.7) was ((111.7, 111.69999999999999),), of length 0.0
     assert arcs_length(union) == pytest.approx(360.0, abs=LENGTH_TOL_DEG)
     assert union == FULL_CIRCLE
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: arcs_complement of a zero-width arc (x, x) (an empty set for "
-                                       "normalize_arcs) returns ((x, x),) instead of FULL_CIRCLE: the gaps "
-                                       "(0, x) and (x, 360) are joined at north into (x, x)")
+# Regression test, was a bug (fixed in the library): arcs_complement of a zero-width arc (x, x) (an
+# empty set for normalize_arcs) returns ((x, x),) instead of FULL_CIRCLE: the gaps (0, x) and (x, 360)
+# are joined at north into (x, x)
 def test_complement_of_zero_width_arc_is_full_circle():
-    assert normalize_arcs([(10.0, 10.0)]) == EMPTY  # passes: a point has no measure
-    assert arcs_complement([(10.0, 10.0)]) == FULL_CIRCLE  # got ((10.0, 10.0),)
+    assert normalize_arcs([(10.0, 10.0)]) == EMPTY  # a point has no measure
+    assert arcs_complement([(10.0, 10.0)]) == FULL_CIRCLE  # was ((10.0, 10.0),)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: consequence of the zero-width complement: intersecting a "
-                                       "zero-width arc with (5, 50) returns (5, 50) instead of EMPTY")
+# Regression test, was a bug (fixed in the library): consequence of the zero-width complement:
+# intersecting a zero-width arc with (5, 50) returns (5, 50) instead of EMPTY
 def test_intersection_with_zero_width_arc_is_empty():
-    assert arcs_intersection([(10.0, 10.0)], [(5.0, 50.0)]) == EMPTY  # got ((5.0, 50.0),)
-    assert arcs_intersection([(10.0, 10.0)], FULL_CIRCLE) == EMPTY  # got FULL_CIRCLE
+    assert arcs_intersection([(10.0, 10.0)], [(5.0, 50.0)]) == EMPTY  # was ((5.0, 50.0),)
+    assert arcs_intersection([(10.0, 10.0)], FULL_CIRCLE) == EMPTY  # was FULL_CIRCLE
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: a zero-width arc beside a real one makes arcs_complement return a "
-                                       "non-canonical set: complement of [(10,10), (20,30)] is "
-                                       "((10, 20), (30, 10)) (adjacent arcs), not ((30, 20),)")
+# Regression test, was a bug (fixed in the library): a zero-width arc beside a real one makes
+# arcs_complement return a non-canonical set: complement of [(10,10), (20,30)] is ((10, 20), (30, 10))
+# (adjacent arcs), not ((30, 20),)
 def test_complement_with_zero_width_arc_is_canonical():
     got = arcs_complement([(10.0, 10.0), (20.0, 30.0)])
     assert got == ((30.0, 20.0),)
@@ -794,6 +821,8 @@ def test_contain_with_tolerance_matches_distance_model(arcs, tol):
     """An angle is contained with tolerance ``tol`` iff its distance to the set is at most ``tol``."""
     dist = np.full(GRID.shape, math.inf)
     for lo, hi in arcs:  # distance to the union = smallest distance to one of its arcs
+        if hi - lo < 360.0 and (hi - lo) % 360.0 == 0.0:
+            continue  # a zero-width arc is the empty set (measure zero), as normalize_arcs says
         to_ends = np.minimum(np.abs(np.remainder(GRID - lo + 180.0, 360.0) - 180.0),
                              np.abs(np.remainder(GRID - hi + 180.0, 360.0) - 180.0))
         dist = np.minimum(dist, np.where(model_arc_member(lo, hi, GRID), 0.0, to_ends))
@@ -802,8 +831,9 @@ def test_contain_with_tolerance_matches_distance_model(arcs, tol):
     assert got.shape == GRID.shape and got.dtype == bool
     bad = np.flatnonzero(keep & (got != (dist <= tol)))
     assert bad.size == 0, f"arcs_contain({arcs}, tol={tol}) wrong at {GRID[bad[:5]]}"
-    # widening never removes an angle
+    # widening never removes an angle; the canonical form answers the same
     assert not (arcs_contain(arcs, GRID) & ~got).any()
+    np.testing.assert_array_equal(arcs_contain(normalize_arcs(arcs), GRID, tol_deg=tol), got)
 
 
 @PROPERTY_SETTINGS
@@ -838,9 +868,7 @@ def test_decimal_normalize_canonical_idempotent_and_grid(sets):
     (arcs,) = sets
     once = normalize_arcs(arcs)
     assert_canonical(once)
-    twice = normalize_arcs(once)
-    assert_canonical(twice)
-    assert_arcsets_close(once, twice)
+    assert normalize_arcs(once) == once
     assert_agrees_with_grid(once, model_member(arcs, GRID), endpoints_of(arcs))
     assert arcs_length(once) == pytest.approx(model_measure(arcs, endpoints_of(arcs)), abs=LENGTH_TOL_DEG)
 
@@ -864,8 +892,26 @@ def test_decimal_union_intersection_complement_grid(sets):
 @given(decimal_arc_sets(2))
 def test_decimal_de_morgan_and_double_complement(sets):
     a, b = sets
-    assert_arcsets_close(arcs_complement(arcs_complement(a)), normalize_arcs(a))
+    assert arcs_complement(arcs_complement(a)) == normalize_arcs(a)
+    assert arcs_union(a, arcs_complement(a)) == FULL_CIRCLE
+    assert arcs_intersection(a, arcs_complement(a)) == EMPTY
     assert_arcsets_close(arcs_complement(arcs_union(a, b)),
                          arcs_intersection(arcs_complement(a), arcs_complement(b)))
     assert_arcsets_close(arcs_complement(arcs_intersection(a, b)),
                          arcs_union(arcs_complement(a), arcs_complement(b)))
+
+
+@DECIMAL_SETTINGS
+@given(shared_decimal_arcs())
+def test_decimal_shared_endpoints(arcs):
+    """Touching arcs with non-binary endpoints: merging must not open or close sub-ulp gaps."""
+    once = normalize_arcs(arcs)
+    assert_canonical(once)
+    assert normalize_arcs(once) == once
+    assert_agrees_with_grid(once, model_member(arcs, GRID), endpoints_of(arcs))
+    complement = arcs_complement(arcs)
+    assert_canonical(complement)
+    assert arcs_union(arcs, complement) == FULL_CIRCLE
+    assert arcs_intersection(arcs, complement) == EMPTY
+    assert arcs_complement(complement) == once
+    assert arcs_length(once) + arcs_length(complement) == pytest.approx(360.0, abs=LENGTH_TOL_DEG)

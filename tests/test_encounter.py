@@ -328,9 +328,21 @@ def test_uav_flags():
 # ------------------------------------------------------------------ CourseSector
 
 
-def test_course_sector_normalises():
-    h = CourseSector("A", -30.0, 725.0)
-    assert (h.from_deg, h.to_deg) == (330.0, 5.0)
+@pytest.mark.parametrize(("lo", "hi", "stored"), [(-30.0, 5.0, (330.0, 5.0)), (370.0, 380.0, (10.0, 20.0)),
+                                                 (350.0, 10.0, (350.0, 10.0)), (30.0, -5.0, (30.0, 355.0)),
+                                                 (10.0, 10.0, (10.0, 10.0))])
+def test_course_sector_normalises(lo, hi, stored):
+    h = CourseSector("A", lo, hi)
+    assert (h.from_deg, h.to_deg) == stored
+    assert 0.0 <= h.from_deg < 360.0 and 0.0 <= h.to_deg < 360.0
+
+
+@pytest.mark.parametrize(("lo", "hi"), [(0.0, 360.0), (10.0, 370.0), (-30.0, 725.0)])
+def test_course_sector_of_a_full_turn_is_kept_as_a_full_turn(lo, hi):
+    # like angles' arcs, a span of a full turn or more is every course
+    h = CourseSector("A", lo, hi)
+    assert 0.0 <= h.from_deg < 360.0
+    assert h.to_deg - h.from_deg >= 360.0
 
 
 @pytest.mark.parametrize(
@@ -347,13 +359,13 @@ def test_course_sector_validation(kwargs, error, pattern):
         CourseSector(**kwargs)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: CourseSector wraps to_deg, so a sector of a whole turn "
-                                       "(0 -> 360, or 10 -> 370) becomes the zero-width (0, 0) and forbids "
-                                       "nothing; angles.FULL_CIRCLE is (0, 360)")
+# Regression test, was a bug (fixed in the library): CourseSector wraps to_deg, so a sector of a whole
+# turn (0 -> 360, or 10 -> 370) becomes the zero-width (0, 0) and forbids nothing; angles.FULL_CIRCLE is
+# (0, 360)
 @pytest.mark.parametrize(("lo", "hi"), [(0.0, 360.0), (10.0, 370.0)])
 def test_full_turn_course_sector_forbids_every_course(lo, hi):
     enc = Encounter(two_uavs(), 100.0, (CourseSector("A", lo, hi),))
-    assert enc.forbidden_courses("A") == FULL_CIRCLE  # got EMPTY
+    assert enc.forbidden_courses("A") == FULL_CIRCLE  # was EMPTY
 
 
 # ------------------------------------------------------------------ Encounter: validation
@@ -412,9 +424,8 @@ def test_encounter_rejects_wrong_hazard_types(hazards):
         Encounter(two_uavs(), 100.0, hazards)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: a non-iterable hazards argument (None, a bare CourseSector) "
-                                       "raises a plain TypeError from tuple(), not InvalidTypeError naming "
-                                       "Encounter.hazards")
+# Regression test, was a bug (fixed in the library): a non-iterable hazards argument (None, a bare
+# CourseSector) raises a plain TypeError from tuple(), not InvalidTypeError naming Encounter.hazards
 @pytest.mark.parametrize("hazards", [None, CourseSector("A", 0.0, 10.0)])
 def test_encounter_rejects_non_iterable_hazards(hazards):
     with pytest.raises(InvalidTypeError, match="Encounter.hazards"):

@@ -119,8 +119,8 @@ def test_fixed_wing_sources_consistent():
     assert v.max_turn_rate_deg_s == pytest.approx(bank_limited, rel=SOURCE_ARITHMETIC_REL)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG (models/fixed_wing.toml): min_speed = 14.0 m/s but its source says "
-                                       "'1.2 x stall speed of 12 m/s' = 14.4 m/s; 14.0 is only 1.17 x stall")
+# Regression test, was a bug in models/fixed_wing.toml (fixed): min_speed = 14.0 m/s but
+# its source says '1.2 x stall speed of 12 m/s' = 14.4 m/s; 14.0 is only 1.17 x stall
 def test_fixed_wing_min_speed_matches_its_source():
     assert Vehicle.load("fixed_wing").min_speed == pytest.approx(1.2 * 12.0, rel=REL_TOL)
 
@@ -377,8 +377,8 @@ def test_not_utf8(tmp_path):
     assert_model_error(path)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: Vehicle.from_toml(None) (or any non-path) raises AttributeError "
-                                       "('NoneType' object has no attribute 'read_text'), not a library error")
+# Regression test, was a bug (fixed in the library): Vehicle.from_toml(None) (or any non-path) raises
+# AttributeError ('NoneType' object has no attribute 'read_text'), not a library error
 @pytest.mark.parametrize("bad", [None, 3])
 def test_from_toml_rejects_non_path(bad):
     with pytest.raises((InvalidTypeError, ModelFileError)):
