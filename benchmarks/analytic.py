@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import platform
 import statistics
 import time
@@ -19,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from deconflict_opt.analytic import (closest_approach_arrays, closest_approach_many, nearest_safe_courses,
-                                     nearest_safe_courses_batch, pairwise_closest_approach)
-from deconflict_opt.encounter import Pair
+from deconflict_opt.analytic import (closest_approach_arrays, closest_approach_many, disturbance_matrix,
+                                     nearest_safe_courses, nearest_safe_courses_batch, pairwise_closest_approach)
+from deconflict_opt import UAV, Encounter, Pair, Vehicle
 
 RESULTS = Path(__file__).with_name("results") / "analytic.txt"
 
@@ -89,12 +90,21 @@ def run(quick: bool) -> list[tuple[str, str, str]]:
     N = 1000 if quick else 3000
     x, y, vx, vy = (rng.normal(size=N) * s for s in (20000, 20000, 15, 15))
     pairs = N * (N - 1) / 2
-    t_mat = median_time(lambda: pairwise_closest_approach(x, y, vx, vy), 3 if quick else 7)
+    buffers = (np.empty((N, N)), np.empty((N, N)))
+    t_mat = median_time(lambda: pairwise_closest_approach(x, y, vx, vy, out=buffers), 3 if quick else 9)
+    t_fresh = median_time(lambda: pairwise_closest_approach(x, y, vx, vy), 3 if quick else 9)
     t_naive = median_time(lambda: naive_all_pairs(x, y, vx, vy), 3 if quick else 5)
-    rows.append((f"disturbance matrix, N = {N} UAVs ({pairs:.3g} pairs)",
+    rows.append((f"all-pairs closest approach, N = {N} UAVs ({pairs:.3g} pairs), buffers reused",
                  f"{pairs / t_mat:.3g} pairs/s (median {1e3 * t_mat:.0f} ms)",
                  f"{t_naive / t_mat:.2f}x the full-temporaries detector ({pairs / t_naive:.3g} pairs/s)"))
+    rows.append((f"  same, fresh matrices each call", f"{pairs / t_fresh:.3g} pairs/s (median {1e3 * t_fresh:.0f} ms)",
+                 "first touch of 2 x 72 MB"))
 
+    enc = Encounter(tuple(UAV(f"U{i}", float(x[i]), float(y[i]), math.degrees(math.atan2(vx[i], vy[i])),
+                              float(math.hypot(vx[i], vy[i])), Vehicle.ideal()) for i in range(N)), d_min=500.0)
+    t_dist = median_time(lambda: disturbance_matrix(enc), 3 if quick else 7)
+    rows.append((f"disturbance_matrix(encounter), N = {N} (flags and levels included)",
+                 f"{pairs / t_dist:.3g} pairs/s (median {1e3 * t_dist:.0f} ms)", ""))
     m = 2000 if quick else 20000
     cols = dangerous_encounters(m)
     t_batch = median_time(lambda: nearest_safe_courses_batch(*cols), 3 if quick else 5)

@@ -19,8 +19,13 @@ pairs = st.builds(Pair, st.floats(0, 360), st.floats(1.05, 6.0), st.floats(0, 36
                   st.floats(0, 360), st.floats(0.1, 3.0), st.just(1.0))
 
 
-def _agree(ours, d):
-    clear = np.abs(d - 1.0) > NEAR_BOUNDARY
+def _agree(ours, d, pair, **motion):
+    """Equal away from the boundary and from zero relative velocity (where D_min is ill-conditioned)."""
+    m = {"course1_deg": pair.course1_deg, "speed1": pair.speed1, "course2_deg": pair.course2_deg,
+         "speed2": pair.speed2, **motion}
+    k1, k2 = np.radians(m["course1_deg"]), np.radians(m["course2_deg"])
+    w = np.hypot(m["speed1"] * np.sin(k1) - m["speed2"] * np.sin(k2), m["speed1"] * np.cos(k1) - m["speed2"] * np.cos(k2))
+    clear = (np.abs(d - 1.0) > NEAR_BOUNDARY) & (w > NEAR_BOUNDARY * (np.abs(m["speed1"]) + np.abs(m["speed2"])))
     return np.array_equal(ours[clear], (d < 1.0)[clear])
 
 
@@ -29,12 +34,14 @@ def _agree(ours, d):
 def test_memberships_equal_first_principles(pair):
     k = np.arange(0, 360, 2.0)
     k1, k2 = np.meshgrid(k, k, indexing="ij")
-    assert _agree(dangerous_courses(pair, k1, k2), pair_d_min(pair, course1_deg=k1, course2_deg=k2))
+    assert _agree(dangerous_courses(pair, k1, k2), pair_d_min(pair, course1_deg=k1, course2_deg=k2), pair,
+                  course1_deg=k1, course2_deg=k2)
     v = np.linspace(0, 4, 81)
     s1, s2 = np.meshgrid(v, v, indexing="ij")
-    assert _agree(dangerous_speeds(pair, s1, s2), pair_d_min(pair, speed1=s1, speed2=s2))
+    assert _agree(dangerous_speeds(pair, s1, s2), pair_d_min(pair, speed1=s1, speed2=s2), pair, speed1=s1, speed2=s2)
     c1, w2 = np.meshgrid(k, v, indexing="ij")
-    assert _agree(dangerous_course_speed(pair, c1, w2), pair_d_min(pair, course1_deg=c1, speed2=w2))
+    assert _agree(dangerous_course_speed(pair, c1, w2), pair_d_min(pair, course1_deg=c1, speed2=w2), pair,
+                  course1_deg=c1, speed2=w2)
 
 
 @pytest.mark.parametrize("speeds", [(15, 20), (15, 15), (20, 15), (5, 40)])

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from deconflict_opt import KNOT, NMI, Encounter, Pair, Vehicle
+from deconflict_opt import KNOT, NMI, Encounter, InvalidInputError, Pair, Vehicle
 from deconflict_opt.analytic import (closest_approach, closest_approach_arrays, closest_approach_many,
                                      disturbance_matrix, pairwise_closest_approach)
 from independent import d_min_of, pair_d_min
@@ -41,7 +41,8 @@ def test_receding_pair_is_closest_now():
 def test_scalar_matches_first_principles_and_time_is_the_minimiser(a, d, k1, v1, k2, v2):
     p = Pair(a, d, k1, v1, k2, v2, 1.0)
     cpa = closest_approach(p)
-    assert cpa.distance == pytest.approx(float(pair_d_min(p)), rel=1e-9, abs=1e-9)
+    # absolute scale: the initial distance (a collision course has D_min = 0 up to rounding of D)
+    assert cpa.distance == pytest.approx(float(pair_d_min(p)), rel=1e-9, abs=1e-11 * (1 + d))
     rx, ry, ux, uy = p.relative_state()
     ts = cpa.time + np.linspace(-5, 5, 11)
     ts = ts[ts >= 0]
@@ -89,8 +90,23 @@ def test_pairwise_large_blocks_match_naive():
     n = 300
     x, y, vx, vy = (rng.normal(size=n) * s for s in (1000, 1000, 10, 10))
     d, t = pairwise_closest_approach(x, y, vx, vy)
+    np.testing.assert_array_equal(d, d.T)
+    np.testing.assert_array_equal(t, t.T)
     i, j = 17, 251
     ref = d_min_of(math.degrees(math.atan2(x[j] - x[i], y[j] - y[i])), math.hypot(x[j] - x[i], y[j] - y[i]),
                    math.degrees(math.atan2(vx[i], vy[i])), math.hypot(vx[i], vy[i]),
                    math.degrees(math.atan2(vx[j], vy[j])), math.hypot(vx[j], vy[j]))
     assert d[i, j] == pytest.approx(float(ref), rel=1e-9)
+
+
+def test_pairwise_reuses_buffers_and_checks_them():
+    rng = np.random.default_rng(6)
+    x, y, vx, vy = (rng.normal(size=50) for _ in range(4))
+    buffers = (np.full((50, 50), -1.0), np.full((50, 50), -1.0))
+    d, t = pairwise_closest_approach(x, y, vx, vy, out=buffers)
+    assert d is buffers[0] and t is buffers[1]
+    ref_d, ref_t = pairwise_closest_approach(x, y, vx, vy)
+    np.testing.assert_array_equal(d, ref_d)
+    np.testing.assert_array_equal(t, ref_t)
+    with pytest.raises(InvalidInputError, match="out distance"):
+        pairwise_closest_approach(x, y, vx, vy, out=(np.empty((3, 3)), np.empty((50, 50))))

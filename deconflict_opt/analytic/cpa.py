@@ -8,11 +8,13 @@ velocity) is guarded explicitly: the distance then stays ``|r|`` for ever.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ..encounter import Encounter, Pair
+from ..errors import InvalidInputError
 
 CHUNK = 8192
 """Pairs per block in the array kernels: keeps the temporaries in cache (about 3x faster)."""
@@ -137,21 +139,28 @@ class DisturbanceMatrix:
         ``D_min`` for each pair (diagonal: ``inf``).
     time : ndarray
         ``t_cpa`` for each pair (diagonal: 0).
-    dangerous : ndarray of bool
-        ``D_min < d_min`` beyond rounding (:data:`SEPARATION_RTOL`): a situational disturbance.
-    level : ndarray
-        Disturbance level ``max(0, 1 - D_min / d_min)``: 0 without danger,
-        1 on a collision course.
     d_min : float
         The permitted distance used.
+
+    ``dangerous`` and ``level`` are derived on first access (N² work each).
     """
 
     names: tuple[str, ...]
     distance: np.ndarray
     time: np.ndarray
-    dangerous: np.ndarray
-    level: np.ndarray
     d_min: float
+
+    @cached_property
+    def dangerous(self) -> np.ndarray:
+        """``D_min < d_min`` beyond rounding (:data:`SEPARATION_RTOL`): a situational disturbance."""
+        return below_separation(self.distance, self.d_min)
+
+    @cached_property
+    def level(self) -> np.ndarray:
+        """Disturbance level ``max(0, 1 - D_min / d_min)``: 0 without danger, 1 on a collision course."""
+        level = np.divide(self.distance, -self.d_min)  # in place: N² temporaries cost as much as the kernel
+        level += 1.0
+        return np.maximum(level, 0.0, out=level)
 
     def conflicts(self) -> list[tuple[str, str, float, float]]:
         """Dangerous pairs ``(name_i, name_j, D_min, t_cpa)``, most dangerous first."""
@@ -161,8 +170,12 @@ class DisturbanceMatrix:
                  float(self.time[i[k], j[k]])) for k in order]
 
 
-def pairwise_closest_approach(x: ArrayLike, y: ArrayLike, vx: ArrayLike, vy: ArrayLike):
+def pairwise_closest_approach(x: ArrayLike, y: ArrayLike, vx: ArrayLike, vy: ArrayLike,
+                              out: tuple[np.ndarray, np.ndarray] | None = None):
     """All-pairs closest approach of N UAVs (state-based detection, vectorised by row blocks).
+
+    Pass ``out=(distance, time)`` (two float N×N arrays) to reuse buffers when detection runs
+    repeatedly: first touching fresh 2×N² memory costs a quarter of the time at N = 3000.
 
     Each unordered pair is computed once (row blocks of the upper triangle), then mirrored
     tile by tile (a whole-matrix transposed copy is cache-hostile and costs as much as the kernel).
@@ -170,7 +183,13 @@ def pairwise_closest_approach(x: ArrayLike, y: ArrayLike, vx: ArrayLike, vy: Arr
     """
     x, y, vx, vy = (np.asarray(a, dtype=float).reshape(-1) for a in (x, y, vx, vy))
     n = x.size
-    distance, time = np.empty((n, n)), np.empty((n, n))
+    if out is None:
+        distance, time = np.empty((n, n)), np.empty((n, n))
+    else:
+        distance, time = out
+        for name, a in zip(("distance", "time"), out):
+            if not (isinstance(a, np.ndarray) and a.shape == (n, n) and a.dtype == float):
+                raise InvalidInputError(f"out {name} must be a float array of shape {(n, n)}, got {a!r:.60}")
     s = 0
     while s < n:
         e = min(n, s + max(1, CHUNK // max(1, n - s)))
@@ -198,7 +217,4 @@ def _mirror_upper(a: np.ndarray, tile: int = 128) -> None:
 def disturbance_matrix(encounter: Encounter) -> DisturbanceMatrix:
     """Situational-disturbance matrix of an encounter (who is dangerous to whom, how much, when)."""
     distance, time = pairwise_closest_approach(*encounter.states())
-    d_min = encounter.d_min
-    level = np.clip(1.0 - distance / d_min, 0.0, 1.0)
-    return DisturbanceMatrix(tuple(u.name for u in encounter.uavs), distance, time,
-                             below_separation(distance, d_min), level, d_min)
+    return DisturbanceMatrix(tuple(u.name for u in encounter.uavs), distance, time, encounter.d_min)
