@@ -18,7 +18,6 @@ from ..errors import InvalidInputError
 
 CHUNK = 8192
 """Pairs per block in the array kernels: keeps the temporaries in cache (about 3x faster)."""
-TINY = np.finfo(float).tiny
 SEPARATION_RTOL = 1e-9
 """A pair whose closest approach is within this relative error below ``d_min`` counts as separated:
 nearest safe manoeuvres lie exactly on ``D_min = d_min``, and rounding must not flag them."""
@@ -49,16 +48,15 @@ class ClosestApproach:
 
 
 def _cpa_block(rx, ry, ux, uy, out_d, out_t) -> None:
-    """One cache-sized block, in place. ``|u|² + tiny`` is the zero-velocity guard: for ``u = 0``
-    exactly, ``r·u = 0`` and ``t`` is 0 (no 0/0); for any other ``u`` the tiny term vanishes in rounding."""
+    """One cache-sized block, in place. Zero relative velocity is guarded exactly: where
+    ``|u|² = 0`` the division is skipped and ``-r·u = 0`` stands as ``t_cpa``."""
     t = ux * ux
     t += uy * uy
-    t += TINY
     ru = rx * ux
     ru += ry * uy
-    np.divide(ru, t, out=t)
-    np.negative(t, out=t)
-    np.maximum(t, 0.0, out=t)
+    np.negative(ru, out=ru)
+    np.divide(ru, t, out=ru, where=t > 0.0)
+    np.maximum(ru, 0.0, out=t)
     dx = ux * t
     dx += rx
     dy = uy * t
