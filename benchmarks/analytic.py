@@ -102,8 +102,8 @@ def run(quick: bool) -> list[tuple[str, str, str]]:
 
     enc = Encounter(tuple(UAV(f"U{i}", float(x[i]), float(y[i]), math.degrees(math.atan2(vx[i], vy[i])),
                               float(math.hypot(vx[i], vy[i])), Vehicle.ideal()) for i in range(N)), d_min=500.0)
-    t_dist = median_time(lambda: disturbance_matrix(enc), 3 if quick else 7)
-    rows.append((f"disturbance_matrix(encounter), N = {N} (flags and levels included)",
+    t_dist = median_time(lambda: disturbance_matrix(enc).dangerous, 3 if quick else 7)
+    rows.append((f"disturbance_matrix(encounter).dangerous, N = {N}",
                  f"{pairs / t_dist:.3g} pairs/s (median {1e3 * t_dist:.0f} ms)", ""))
     m = 2000 if quick else 20000
     cols = dangerous_encounters(m)

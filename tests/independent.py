@@ -1,20 +1,14 @@
-"""Independent references for the tests: written from the definitions, sharing no code with the library."""
+"""Test helpers on top of the independent reference (reference.py): shares no code with the library."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from reference import closest_approach
 
-def d_min_of(bearing_deg, distance, course1_deg, speed1, course2_deg, speed2):
-    """Closest approach from first principles (numpy, broadcasting)."""
-    a, k1, k2 = (np.radians(np.asarray(x, dtype=float)) for x in (bearing_deg, course1_deg, course2_deg))
-    rx, ry = distance * np.sin(a), distance * np.cos(a)
-    ux = speed2 * np.sin(k2) - speed1 * np.sin(k1)
-    uy = speed2 * np.cos(k2) - speed1 * np.cos(k1)
-    uu = ux * ux + uy * uy
-    safe_uu = np.where(uu > 0.0, uu, 1.0)
-    t = np.where(uu > 0.0, np.maximum(0.0, -(rx * ux + ry * uy) / safe_uu), 0.0)
-    return np.hypot(rx + ux * t, ry + uy * t)
+
+d_min_of = closest_approach
+"""Closest approach from first principles: ``d_min_of(bearing_deg, distance, course1_deg, speed1, course2_deg, speed2)``."""
 
 
 def pair_d_min(pair, **motion):

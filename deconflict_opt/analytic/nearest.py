@@ -27,12 +27,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import _checks
 from ..angles import ArcSet, arc_endpoints, arcs_complement, arcs_contain, normalize_arcs, wrap_pi
 from ..encounter import Pair
 from ..errors import InvalidInputError
 from ..status import Status
 from .cone import SIDES, SIGN, CollisionCone
-from .cpa import below_separation, closest_approach
+from .cpa import below_separation, closest_approach, closest_approach_many
 
 DEG = 180.0 / math.pi
 SCALAR_STARTS = 24
@@ -385,8 +386,6 @@ def nearest_safe_courses_batch(bearing_deg, distance, course1_deg, speed1, cours
     Same method with fewer Newton starts: every branch is sampled at
     :data:`BATCH_SAMPLES` angles and the :data:`BATCH_KEEP` best samples are polished.
     """
-    from .cpa import closest_approach_many
-
     arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float).reshape(-1) for a in
                                    (bearing_deg, distance, course1_deg, speed1, course2_deg, speed2, d_min)))
     for name, a in zip(("bearing_deg", "distance", "course1_deg", "speed1", "course2_deg", "speed2", "d_min"),
@@ -460,8 +459,6 @@ def _speed_limits(value: float, lo: float, name: str) -> str:
 
 
 def _check_min_speed(field: str, value: float, initial: float) -> float:
-    from .. import _checks
-
     lo = _checks.non_negative(field, value)
     if lo > initial:
         raise InvalidInputError(f"{field} ({lo!r}) exceeds the initial speed ({initial!r}): braking cannot reach it")
@@ -540,8 +537,6 @@ def nearest_safe_course_speed(pair: Pair, speed_per_degree: float, forbidden1_de
     min_speed2 : float
         Lowest speed UAV 2 may brake to (``0 <= min_speed2 <= speed2``).
     """
-    from .. import _checks
-
     scale = _checks.positive("speed_per_degree", speed_per_degree)
     allowed1 = _allowed(forbidden1_deg, "forbidden1_deg")
     lo2 = _check_min_speed("min_speed2", min_speed2, pair.speed2)
