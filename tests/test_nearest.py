@@ -159,3 +159,20 @@ def test_batch_rejects_bad_values_naming_the_field():
 def test_malformed_sectors_are_refused():
     with pytest.raises(InvalidInputError, match="forbidden1_deg"):
         nearest_safe_courses(FIG7, forbidden1_deg=[(1, 2, 3)])
+
+
+def test_one_side_restrictions_partition_the_optimum():
+    for p in random_pairs(17, 40):
+        for f in (nearest_safe_courses, nearest_safe_speeds, lambda q, **k: nearest_safe_course_speed(q, 0.05, **k)):
+            best = f(p)
+            per_side = [f(p, side=s) for s in (1, 2)]
+            costs = [r.cost for r in per_side if r.status is Status.OPTIMAL]
+            if best.status is Status.OPTIMAL:
+                assert min(costs) == pytest.approx(best.cost, rel=1e-9, abs=1e-12)
+            for s, r in zip((1, 2), per_side):
+                if r.status is Status.OPTIMAL:
+                    assert r.cost >= best.cost - 1e-12
+                    assert r.side in (s, None)
+                    assert float(pair_d_min(p, **_motion(r))) >= p.d_min * (1 - BOUNDARY_REL)
+    with pytest.raises(InvalidInputError, match="side"):
+        nearest_safe_courses(FIG7, side=3)

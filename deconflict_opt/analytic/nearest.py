@@ -280,8 +280,17 @@ def _stopped(k1, v1, k2, v2):
     return (np.abs(_wrap(np.subtract(k1, k2))) <= STOP_TOL) & (np.abs(np.subtract(v1, v2)) <= STOP_TOL * (v1 + v2))
 
 
-def _safe(cone: CollisionCone, k1, v1, k2, v2, tol: float):
+def _safe(cone: CollisionCone, k1, v1, k2, v2, tol: float, side: int | None = None):
+    """Safe (on the given side only, when one is given)."""
+    if side is not None:
+        return cone.margin(side, k1, v1, k2, v2) <= tol
     return np.minimum(cone.margin(1, k1, v1, k2, v2), cone.margin(2, k1, v1, k2, v2)) <= tol
+
+
+def _check_side(side) -> int | None:
+    if side is not None and side not in SIDES:
+        raise InvalidInputError(f"side must be 1, 2 or None, got {side!r}")
+    return side
 
 
 def _unchanged(cls, pair: Pair, status: Status, reason: str, **motion):
@@ -292,7 +301,8 @@ def _unchanged(cls, pair: Pair, status: Status, reason: str, **motion):
 # ------------------------------------------------------------------ courses
 
 
-def nearest_safe_courses(pair: Pair, forbidden1_deg=(), forbidden2_deg=()) -> SafeCourses:
+def nearest_safe_courses(pair: Pair, forbidden1_deg=(), forbidden2_deg=(), side: int | None = None
+                         ) -> SafeCourses:
     """Nearest safe pair of evasion courses (speeds unchanged, turns instantaneous).
 
     Parameters
@@ -301,6 +311,8 @@ def nearest_safe_courses(pair: Pair, forbidden1_deg=(), forbidden2_deg=()) -> Sa
         The encounter.
     forbidden1_deg, forbidden2_deg : sequence of (lo_deg, hi_deg)
         Course sectors forbidden to each UAV by navigational hazards (edges allowed).
+    side : {1, 2, None}
+        Restrict the answer to one passing side (the optimiser's warm starts use both).
 
     Returns
     -------
@@ -318,6 +330,7 @@ def nearest_safe_courses(pair: Pair, forbidden1_deg=(), forbidden2_deg=()) -> Sa
     """
     allowed1 = _allowed(forbidden1_deg, "forbidden1_deg")
     allowed2 = _allowed(forbidden2_deg, "forbidden2_deg")
+    side = _check_side(side)
     initial = dict(course1_deg=pair.course1_deg, course2_deg=pair.course2_deg)
     decided = _precheck(pair)
     if decided:
@@ -336,18 +349,18 @@ def nearest_safe_courses(pair: Pair, forbidden1_deg=(), forbidden2_deg=()) -> Sa
     for edge in map(math.radians, arc_endpoints(forbidden1_deg)):
         cand.add(edge, k20, "course1 sector edge")
         cand.add(edge, [math.radians(e) for e in arc_endpoints(forbidden2_deg)], "course1 and course2 sector edges")
-        for side in SIDES:
-            g = cone.gamma(side)
+        for j in SIDES:
+            g = cone.gamma(j)
             cand.add(edge, _solve_sin(v2, v1 * math.sin(edge - g), g), "course1 sector edge")
     for edge in map(math.radians, arc_endpoints(forbidden2_deg)):
         cand.add(k10, edge, "course2 sector edge")
-        for side in SIDES:
-            g = cone.gamma(side)
+        for j in SIDES:
+            g = cone.gamma(j)
             cand.add(_solve_sin(v1, v2 * math.sin(edge - g), g), edge, "course2 sector edge")
     tol = MARGIN_RTOL * (v1 + v2)
     i, x, y = cand.nearest(
         lambda a, b: np.hypot(wrap_pi(a - k10), wrap_pi(b - k20)) * DEG,
-        lambda a, b: (_safe(cone, a, v1, b, v2, tol)
+        lambda a, b: (_safe(cone, a, v1, b, v2, tol, side)
                       & arcs_contain(allowed1, np.degrees(a), LIMIT_TOL)
                       & arcs_contain(allowed2, np.degrees(b), LIMIT_TOL)))
     if i is None:
@@ -465,7 +478,8 @@ def _check_min_speed(field: str, value: float, initial: float) -> float:
     return lo
 
 
-def nearest_safe_speeds(pair: Pair, min_speed1: float = 0.0, min_speed2: float = 0.0) -> SafeSpeeds:
+def nearest_safe_speeds(pair: Pair, min_speed1: float = 0.0, min_speed2: float = 0.0,
+                        side: int | None = None) -> SafeSpeeds:
     """Nearest safe pair of evasion speeds reached by braking (courses unchanged).
 
     The speeds stay in ``[min_speed_i, initial speed_i]``. Each side of the safe set is
@@ -482,6 +496,7 @@ def nearest_safe_speeds(pair: Pair, min_speed1: float = 0.0, min_speed2: float =
     ('optimal', 1.0)
     """
     initial = dict(speed1=pair.speed1, speed2=pair.speed2)
+    side = _check_side(side)
     lo1 = _check_min_speed("min_speed1", min_speed1, pair.speed1)
     lo2 = _check_min_speed("min_speed2", min_speed2, pair.speed2)
     decided = _precheck(pair)
@@ -491,9 +506,9 @@ def nearest_safe_speeds(pair: Pair, min_speed1: float = 0.0, min_speed2: float =
     k1, k2 = math.radians(pair.course1_deg), math.radians(pair.course2_deg)
     box = [(lo1, lo2), (pair.speed1, lo2), (pair.speed1, pair.speed2), (lo1, pair.speed2)]
     best = None
-    for side in SIDES:
-        g = cone.gamma(side)
-        poly = _clip_polygon(box, SIGN[side] * math.sin(k1 - g), -SIGN[side] * math.sin(k2 - g))
+    for j in (SIDES if side is None else (side,)):
+        g = cone.gamma(j)
+        poly = _clip_polygon(box, SIGN[j] * math.sin(k1 - g), -SIGN[j] * math.sin(k2 - g))
         if poly:
             x, y = _nearest_on_polygon(poly, pair.speed1, pair.speed2)
             d = math.hypot(x - pair.speed1, y - pair.speed2)
@@ -523,7 +538,7 @@ def nearest_safe_speeds(pair: Pair, min_speed1: float = 0.0, min_speed2: float =
 
 
 def nearest_safe_course_speed(pair: Pair, speed_per_degree: float, forbidden1_deg=(),
-                              min_speed2: float = 0.0) -> SafeCourseSpeed:
+                              min_speed2: float = 0.0, side: int | None = None) -> SafeCourseSpeed:
     """Nearest safe (course of UAV 1, braked speed of UAV 2): the paper's area Ω_KV.
 
     Parameters
@@ -536,8 +551,11 @@ def nearest_safe_course_speed(pair: Pair, speed_per_degree: float, forbidden1_de
         Course sectors forbidden to UAV 1.
     min_speed2 : float
         Lowest speed UAV 2 may brake to (``0 <= min_speed2 <= speed2``).
+    side : {1, 2, None}
+        Restrict the answer to one passing side.
     """
     scale = _checks.positive("speed_per_degree", speed_per_degree)
+    side = _check_side(side)
     allowed1 = _allowed(forbidden1_deg, "forbidden1_deg")
     lo2 = _check_min_speed("min_speed2", min_speed2, pair.speed2)
     initial = dict(course1_deg=pair.course1_deg, speed2=pair.speed2)
@@ -551,8 +569,8 @@ def nearest_safe_course_speed(pair: Pair, speed_per_degree: float, forbidden1_de
     v1, v20 = pair.speed1, pair.speed2
     cand = _Candidates()
     amplitudes, shifts = [], []
-    for side in SIDES:
-        g = cone.gamma(side)
+    for j in SIDES:
+        g = cone.gamma(j)
         sin2 = math.sin(k2 - g)
         if abs(sin2) > 1e-12:
             amplitudes.append(v1 / sin2)
@@ -571,7 +589,7 @@ def nearest_safe_course_speed(pair: Pair, speed_per_degree: float, forbidden1_de
         cand.add(t, y)
     tol = MARGIN_RTOL * (v1 + v20)
     cost = lambda a, b: np.hypot(wrap_pi(a - k10) * DEG, (b - v20) / scale)  # noqa: E731
-    i, x, y = cand.nearest(cost, lambda a, b: (_safe(cone, a, v1, k2, b, tol)
+    i, x, y = cand.nearest(cost, lambda a, b: (_safe(cone, a, v1, k2, b, tol, side)
                                                & (b >= lo2 - LIMIT_TOL) & (b <= v20 + LIMIT_TOL)
                                                & arcs_contain(allowed1, np.degrees(a), LIMIT_TOL)))
     if i is None:
