@@ -596,9 +596,10 @@ def nearest_safe_course_speed(pair: Pair, speed_per_degree: float, forbidden1_de
         return _unchanged(SafeCourseSpeed, pair, Status.INFEASIBLE,
                           "no allowed course of UAV 1 with a reachable speed of UAV 2 keeps d_min", **initial)
     s2 = min(v20, max(lo2, y[i]))
+    course1 = math.degrees(x[i])
     if _stopped(x[i], v1, k2, s2) and v1 <= v20:
-        x[i], s2 = k2, v1
-    new = pair.with_motion(course1_deg=math.degrees(x[i]), speed2=s2)
+        course1, s2 = pair.course2_deg, v1  # exactly UAV 2's motion (a radian round trip is not exact)
+    new = pair.with_motion(course1_deg=course1, speed2=s2)
     return SafeCourseSpeed(status=Status.OPTIMAL, reason="", d_cpa=closest_approach(new).distance,
                            cost=float(cost(x[i], y[i])), side=_side_of(cone, x[i], v1, k2, s2, tol),
                            limit=cand.limits[i], course1_deg=new.course1_deg, speed2=s2)
