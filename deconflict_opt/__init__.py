@@ -14,6 +14,8 @@ _EXPORTS = {
     "Pair": "encounter", "UAV": "encounter", "Encounter": "encounter", "CourseSector": "encounter",
     "Vehicle": "vehicle", "Braking": "vehicle", "available_models": "vehicle",
     "Status": "status",
+    "solve": "optimiser", "Method": "optimiser", "Weights": "options", "Limits": "options",
+    "Resolution": "resolution", "Manoeuvre": "resolution",
     "NMI": "units", "KNOT": "units",
     "DeconflictError": "errors", "InvalidInputError": "errors", "InvalidTypeError": "errors",
     "ModelFileError": "errors",

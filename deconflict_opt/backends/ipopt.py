@@ -1,0 +1,37 @@
+"""IPOPT through CasADi's ``nlpsol``."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..formulation import InstantaneousNLP
+from ..status import Status
+from . import BackendResult
+
+STATUS = {
+    "Solve_Succeeded": Status.OPTIMAL,
+    "Solved_To_Acceptable_Level": Status.OPTIMAL,
+    "Infeasible_Problem_Detected": Status.INFEASIBLE,
+    "Maximum_Iterations_Exceeded": Status.ITERATION_LIMIT,
+    "Maximum_CpuTime_Exceeded": Status.ITERATION_LIMIT,
+}
+"""IPOPT return status -> library status; anything else is a numerical error."""
+
+
+def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None) -> BackendResult:
+    """One IPOPT solve of ``min f(x, p) s.t. g(x, p) <= ubg, lbx <= x <= ubx``."""
+    warm = lam_g0 is not None and lam_x0 is not None
+    solver = nlp.ipopt(warm)
+    args = dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=ubg)
+    if warm:
+        args.update(lam_g0=lam_g0, lam_x0=lam_x0)
+    t = time.perf_counter()
+    out = solver(**args)
+    elapsed = time.perf_counter() - t
+    stats = solver.stats()
+    code = stats.get("return_status", "unknown")
+    return BackendResult(np.array(out["x"]).reshape(-1), float(out["f"]), STATUS.get(code, Status.NUMERICAL_ERROR),
+                         code, int(stats.get("iter_count", 0)), elapsed, np.array(out["lam_g"]).reshape(-1),
+                         np.array(out["lam_x"]).reshape(-1))

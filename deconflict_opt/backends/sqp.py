@@ -1,0 +1,114 @@
+"""Sequential quadratic programming with QP subproblems through qpsolvers (OSQP by default).
+
+Each iteration solves the elastic QP
+
+    min ½ dᵀ H d + ∇fᵀ d + ρ Σ s   s.t.  g + J d <= ubg + s,  s >= 0,  lbx <= x + d <= ubx
+
+with ``H`` the exact Hessian of the Lagrangian made positive definite (eigenvalue floor), then
+takes a backtracking step on the l1 merit function ``f + μ Σ max(0, g - ubg)``. The elastic
+slacks keep every subproblem feasible when the linearisation is not.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..errors import DeconflictError
+from ..formulation import InstantaneousNLP
+from ..status import Status
+from . import BackendResult
+
+MAX_ITER = 100
+STEP_TOL = 1e-10          # converged when the step (relative to 1 + |x|) is below this ...
+FEAS_TOL = 1e-9           # ... and the constraints are violated by less than this (m/s)
+EIG_FLOOR = 1e-8          # smallest Hessian eigenvalue, relative to the largest (and to 1)
+ELASTIC = 1e3             # price of a unit of elastic slack, relative to 1 + |∇f|
+QP_OPTIONS = {"osqp": dict(eps_abs=1e-10, eps_rel=1e-10, polish=True, max_iter=100000, verbose=False)}
+"""Tight tolerances for OSQP (ADMM): its defaults (1e-3) would stall the outer iteration."""
+
+
+def _qpsolvers():
+    try:
+        import qpsolvers
+    except ImportError as exc:  # pragma: no cover - a declared dependency
+        raise DeconflictError("method='sqp' needs qpsolvers: pip install qpsolvers[osqp]") from exc
+    return qpsolvers
+
+
+def _positive_definite(h: np.ndarray) -> np.ndarray:
+    w, v = np.linalg.eigh(0.5 * (h + h.T))
+    floor = EIG_FLOOR * max(1.0, float(np.max(np.abs(w), initial=0.0)))
+    return (v * np.maximum(w, floor)) @ v.T
+
+
+def _qp(qpsolvers, P, q, G, h, lb, ub, solver):
+    problem = qpsolvers.Problem(P, q, G, h, None, None, lb, ub)
+    sol = qpsolvers.solve_problem(problem, solver=solver, **QP_OPTIONS.get(solver, {}))
+    return sol if sol.found and sol.x is not None else None
+
+
+def _qp_step(qpsolvers, h, grad, g, jac, ubg, lo, hi, solver):
+    """The QP step and its constraint multipliers; elastic slacks only when the linearisation is infeasible."""
+    n, m = grad.size, g.size
+    sol = _qp(qpsolvers, h, grad, jac, ubg - g, lo, hi, solver)
+    if sol is not None:
+        z = np.zeros(m) if sol.z is None else np.maximum(np.asarray(sol.z, dtype=float), 0.0)
+        return sol.x, z
+    rho = ELASTIC * (1.0 + float(np.max(np.abs(grad), initial=0.0)))
+    P = np.zeros((n + m, n + m))
+    P[:n, :n] = h
+    P[n:, n:] = 1e-9 * np.eye(m)  # keeps the elastic QP strictly convex
+    sol = _qp(qpsolvers, P, np.concatenate([grad, rho * np.ones(m)]), np.hstack([jac, -np.eye(m)]), ubg - g,
+              np.concatenate([lo, np.zeros(m)]), np.concatenate([hi, np.full(m, np.inf)]), solver)
+    if sol is None:
+        return None
+    z = np.zeros(m) if sol.z is None else np.maximum(np.asarray(sol.z, dtype=float), 0.0)
+    return sol.x[:n], z
+
+
+def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None, qp_solver: str = "osqp"
+          ) -> BackendResult:
+    """SQP solve of ``min f(x, p) s.t. g(x, p) <= ubg, lbx <= x <= ubx``."""
+    qpsolvers = _qpsolvers()
+    if qp_solver not in qpsolvers.available_solvers:
+        raise DeconflictError(f"QP solver {qp_solver!r} is not installed; available: {qpsolvers.available_solvers}")
+    start = time.perf_counter()
+    x = np.clip(np.asarray(x0, dtype=float), lbx, ubx)
+    m = nlp.constraints.size1_out(0)
+    lam = np.zeros(m) if lam_g0 is None else np.maximum(np.asarray(lam_g0, dtype=float), 0.0)
+    penalty = 1.0
+
+    def merit(z):
+        return float(nlp.objective(z, p)) + penalty * float(np.sum(np.maximum(0.0, np.array(nlp.constraints(z, p)).ravel() - ubg)))
+
+    status, reason, it = Status.ITERATION_LIMIT, f"no convergence in {MAX_ITER} iterations", MAX_ITER
+    for k in range(MAX_ITER):
+        f, grad, g, jac, hess = (np.array(a, dtype=float) for a in nlp.derivatives(x, p, lam))
+        grad, g = grad.ravel(), g.ravel()
+        jac = jac.reshape(m, x.size)
+        step = _qp_step(qpsolvers, _positive_definite(hess.reshape(x.size, x.size)), grad, g, jac, ubg,
+                        lbx - x, ubx - x, qp_solver)
+        if step is None:
+            status, reason, it = Status.NUMERICAL_ERROR, f"QP subproblem failed ({qp_solver})", k
+            break
+        d, lam_qp = step
+        violation = float(np.max(g - ubg, initial=0.0))
+        if np.max(np.abs(d)) <= STEP_TOL * (1.0 + np.max(np.abs(x))) and violation <= FEAS_TOL:
+            lam = lam_qp
+            status, reason, it = Status.OPTIMAL, "converged", k
+            break
+        penalty = max(penalty, 1.5 * float(np.max(lam_qp, initial=0.0)))
+        phi0 = merit(x)
+        slope = float(grad @ d) - penalty * float(np.sum(np.maximum(0.0, g - ubg)))
+        alpha = 1.0
+        while merit(x + alpha * d) > phi0 + 1e-4 * alpha * min(slope, 0.0) and alpha > 1e-10:
+            alpha *= 0.5
+        x = np.clip(x + alpha * d, lbx, ubx)
+        lam = (1.0 - alpha) * lam + alpha * lam_qp
+    g = np.array(nlp.constraints(x, p)).ravel()
+    if status is Status.OPTIMAL and float(np.max(g - ubg, initial=0.0)) > FEAS_TOL:
+        status, reason = Status.INFEASIBLE, "converged to a point violating the separation constraints"
+    return BackendResult(x, float(nlp.objective(x, p)), status, reason, it, time.perf_counter() - start, lam,
+                         np.zeros_like(x))

@@ -1,0 +1,154 @@
+"""The instantaneous manoeuvre as a nonlinear program, built once per problem structure.
+
+Each UAV allowed to turn has a course change ``θ_i`` (rad), each UAV allowed to change speed an
+evasion speed ``V_i``; both take effect at t = 0 and hold (the analytic method's assumption, exact
+for ``Vehicle.ideal()``). Every pair ``(a, b)`` keeps ``D_min >= d_min`` *in continuous time* through
+one smooth constraint: its relative velocity stays outside the collision cone on the chosen passing
+side ``j`` (see :mod:`deconflict_opt.analytic.cone`),
+
+    s_j [V_a sin(K_a - γ_j) - V_b sin(K_b - γ_j)] <= 0,
+
+which is exact for straight-line motion, has no degeneracy at zero relative velocity, and makes
+the passing side a *parameter*: the discrete choice is enumerated without rebuilding anything.
+Geometry, programme motion, weights and sides are all parameters, so one compiled NLP per
+structure (number of UAVs, which may turn, which may change speed) serves every encounter.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Structure:
+    """What the compiled NLP depends on."""
+
+    turn: tuple[bool, ...]
+    speed: tuple[bool, ...]
+
+    @property
+    def n(self) -> int:
+        return len(self.turn)
+
+    @property
+    def pairs(self) -> tuple[tuple[int, int], ...]:
+        return tuple((a, b) for a in range(self.n) for b in range(a + 1, self.n))
+
+    @property
+    def n_vars(self) -> int:
+        return sum(self.turn) + sum(self.speed)
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """Numeric data of one encounter in the NLP's layout (all arrays; angles in radians)."""
+
+    course0: np.ndarray
+    speed0: np.ndarray
+    course_weight: np.ndarray
+    speed_weight: np.ndarray
+    gamma: np.ndarray
+    sign: np.ndarray
+
+    def vector(self) -> np.ndarray:
+        return np.concatenate([self.course0, self.speed0, self.course_weight, self.speed_weight,
+                               self.gamma, self.sign])
+
+
+class InstantaneousNLP:
+    """Objective, constraints and their derivatives as compiled CasADi functions."""
+
+    def __init__(self, structure: Structure) -> None:
+        self.structure = structure
+        n, pairs = structure.n, structure.pairs
+        x = ca.SX.sym("x", structure.n_vars)
+        p = ca.SX.sym("p", 4 * n + 2 * len(pairs))
+        k0, v0, wk, wv = (p[i * n:(i + 1) * n] for i in range(4))
+        gamma, sign = p[4 * n:4 * n + len(pairs)], p[4 * n + len(pairs):]
+        courses, speeds = self._motion(x, k0, v0)
+        f = sum(wk[i] * (courses[i] - k0[i]) ** 2 + wv[i] * (speeds[i] - v0[i]) ** 2 for i in range(n))
+        g = ca.vertcat(*[sign[q] * (speeds[a] * ca.sin(courses[a] - gamma[q]) - speeds[b] * ca.sin(courses[b] - gamma[q]))
+                         for q, (a, b) in enumerate(pairs)]) if pairs else ca.SX.zeros(0)
+        self._x, self._p, self._f, self._g = x, p, f, g
+        self.objective = ca.Function("f", [x, p], [f])
+        self.constraints = ca.Function("g", [x, p], [g])
+
+    def _motion(self, x, k0, v0):
+        """Courses and speeds of all UAVs as expressions of the decision vector."""
+        s, i_x = self.structure, 0
+        courses, speeds = [], []
+        for i in range(s.n):
+            if s.turn[i]:
+                courses.append(k0[i] + x[i_x])
+                i_x += 1
+            else:
+                courses.append(k0[i])
+        for i in range(s.n):
+            if s.speed[i]:
+                speeds.append(x[i_x])
+                i_x += 1
+            else:
+                speeds.append(v0[i])
+        return courses, speeds
+
+    def decision(self, course_change: np.ndarray, speed: np.ndarray) -> np.ndarray:
+        """Pack per-UAV course changes (rad) and speeds into the decision vector."""
+        s = self.structure
+        return np.concatenate([np.asarray(course_change)[list(s.turn)], np.asarray(speed)[list(s.speed)]])
+
+    def unpack(self, x: np.ndarray, speed0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per-UAV course changes (rad) and speeds from the decision vector."""
+        s = self.structure
+        theta, speed = np.zeros(s.n), np.array(speed0, dtype=float)
+        nt = sum(s.turn)
+        theta[list(s.turn)] = x[:nt]
+        speed[list(s.speed)] = x[nt:]
+        return theta, speed
+
+    @cached_property
+    def derivatives(self) -> ca.Function:
+        """``(x, p, λ) -> (f, ∇f, g, ∂g/∂x, ∇²L)`` for the SQP method (exact Hessian of the Lagrangian)."""
+        lam = ca.SX.sym("lam", self._g.numel())
+        lagrangian = self._f + ca.dot(lam, self._g)
+        hess, _ = ca.hessian(lagrangian, self._x)
+        return ca.Function("derivatives", [self._x, self._p, lam],
+                           [self._f, ca.gradient(self._f, self._x), self._g, ca.jacobian(self._g, self._x), hess])
+
+    def ipopt(self, warm: bool) -> ca.Function:
+        """IPOPT solver (two variants: cold, and warm-started from previous multipliers)."""
+        return self._ipopt_warm if warm else self._ipopt_cold
+
+    def _make_ipopt(self, warm: bool) -> ca.Function:
+        # no bound relaxation (IPOPT's default 1e-8 lets g <= 0 end slightly positive: a separation
+        # deficit); tight constraint tolerance, since optima sit exactly on D_min = d_min
+        opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-10,
+                "ipopt.constr_viol_tol": 1e-12, "ipopt.bound_relax_factor": 0.0,
+                "ipopt.max_iter": 200, "ipopt.mu_strategy": "adaptive"}
+        if warm:
+            opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
+                         "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-6})
+        return ca.nlpsol("ipopt_warm" if warm else "ipopt", "ipopt",
+                         {"x": self._x, "p": self._p, "f": self._f, "g": self._g}, opts)
+
+    @cached_property
+    def _ipopt_cold(self) -> ca.Function:
+        return self._make_ipopt(False)
+
+    @cached_property
+    def _ipopt_warm(self) -> ca.Function:
+        return self._make_ipopt(True)
+
+
+_BUILT: dict[Structure, InstantaneousNLP] = {}
+
+
+def nlp_for(structure: Structure) -> tuple[InstantaneousNLP, bool]:
+    """The compiled NLP of a structure, built on first use in this process; ``(nlp, built_now)``."""
+    if structure in _BUILT:
+        return _BUILT[structure], False
+    nlp = _BUILT[structure] = InstantaneousNLP(structure)
+    return nlp, True

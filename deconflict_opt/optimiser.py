@@ -1,0 +1,249 @@
+"""``solve(encounter)``: the coordinated manoeuvre as a nonlinear program.
+
+Describe → solve → result. The discrete choice (the side on which each pair passes) is
+enumerated from analytic warm starts — both boundaries of the worst pair's dangerous area —
+each choice is solved as a smooth NLP (:mod:`.formulation`) by IPOPT or by SQP, every candidate
+is checked against the closest-approach formula, and the cheapest feasible one is kept.
+The result lists every alternative tried.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from enum import Enum
+
+import numpy as np
+
+from .analytic import (closest_approach, disturbance_matrix, nearest_safe_course_speed, nearest_safe_courses,
+                       nearest_safe_speeds)
+from .analytic.cone import CollisionCone
+from .analytic.cpa import below_separation, pairwise_closest_approach
+from .angles import wrap_pm180_deg, wrap_pi
+from .encounter import Encounter
+from .errors import InvalidInputError, InvalidTypeError
+from .formulation import Parameters, Structure, nlp_for
+from .options import Limits, Weights
+from .resolution import Alternative, Manoeuvre, PairSeparation, Resolution, SolverStats
+from .status import Status
+
+
+class Method(str, Enum):
+    """Numerical method of :func:`solve`."""
+
+    IPOPT = "ipopt"
+    SQP = "sqp"
+
+
+def _method(method) -> Method:
+    try:
+        return Method(method)
+    except ValueError:
+        raise InvalidInputError(f"method must be one of {[m.value for m in Method]}, got {method!r}") from None
+
+
+class _Problem:
+    """One encounter in the NLP's terms: parameters, bounds and per-pair cones."""
+
+    def __init__(self, encounter: Encounter, weights: Weights, limits: Limits) -> None:
+        self.encounter = encounter
+        uavs = encounter.uavs
+        self.names = [u.name for u in uavs]
+        unknown = sorted(set(weights.responsibility) - set(self.names))
+        if unknown:
+            raise InvalidInputError(f"Weights.responsibility: no UAV named {unknown}")
+        self.structure = Structure(tuple(u.can_turn for u in uavs), tuple(u.can_change_speed for u in uavs))
+        self.course0 = np.radians([u.course_deg for u in uavs])
+        self.speed0 = np.array([u.speed for u in uavs])
+        r = np.array([weights.responsibility.get(n, 1.0) for n in self.names])
+        scale = np.full(len(uavs), weights.speed_scale) if weights.speed_scale else np.where(self.speed0 > 0, self.speed0, 1.0)
+        self.course_weight = weights.course / r
+        self.speed_weight = weights.speed / (r * scale ** 2)
+        lo = np.array([max(u.vehicle.min_speed, limits.min_speed_factor * u.speed) for u in uavs])
+        hi = np.array([min(u.vehicle.max_speed, limits.max_speed_factor * u.speed) for u in uavs])
+        self.speed_bounds = tuple(zip(lo.tolist(), hi.tolist()))
+        self.limits = limits
+        pairs = self.structure.pairs
+        self.pair_objects = [encounter.pair(a, b) for a, b in pairs]
+        self.cones = [None if p.separation_lost else CollisionCone.of(p) for p in self.pair_objects]
+        nt = sum(self.structure.turn)
+        span = limits.max_course_change
+        self.lbx = np.concatenate([np.full(nt, -span), lo[list(self.structure.speed)]])
+        self.ubx = np.concatenate([np.full(nt, span), hi[list(self.structure.speed)]])
+
+    def parameters(self, sides) -> np.ndarray:
+        gamma = np.array([c.gamma(s) for c, s in zip(self.cones, sides)])
+        sign = np.array([1.0 if s == 1 else -1.0 for s in sides])
+        return Parameters(self.course0, self.speed0, self.course_weight, self.speed_weight, gamma, sign).vector()
+
+    def sides_at(self, theta, speed) -> tuple[int, ...]:
+        """Passing side of every pair at a motion: the cone boundary it is beyond (or nearest to)."""
+        k = self.course0 + theta
+        sides = []
+        for (a, b), cone in zip(self.structure.pairs, self.cones):
+            m1, m2 = (cone.margin(s, k[a], speed[a], k[b], speed[b]) for s in (1, 2))
+            sides.append(1 if m1 <= m2 else 2)
+        return tuple(sides)
+
+    def separations(self, theta, speed) -> np.ndarray:
+        """Closest approach of every pair at a motion (the CPA formula, independent of the cones)."""
+        k = self.course0 + theta
+        x = np.array([u.x for u in self.encounter.uavs])
+        y = np.array([u.y for u in self.encounter.uavs])
+        d, t = pairwise_closest_approach(x, y, speed * np.sin(k), speed * np.cos(k))
+        return d, t
+
+
+def _analytic_starts(problem: _Problem):
+    """Motions from the analytic method: both sides of the worst pair, each UAV pair-wise ordered."""
+    enc = problem.encounter
+    dm = disturbance_matrix(enc)
+    starts = []
+    for a_name, b_name, _, _ in dm.conflicts()[:1]:
+        a, b = enc.index(a_name), enc.index(b_name)
+        pair = enc.pair(a, b)
+        ua, ub = enc.uavs[a], enc.uavs[b]
+        for side in (1, 2):
+            theta, speed = np.zeros(len(enc.uavs)), problem.speed0.copy()
+            if ua.can_turn and ub.can_turn:
+                r = nearest_safe_courses(pair, side=side)
+                theta[a], theta[b] = (math.radians(wrap_pm180_deg(r.course1_deg - pair.course1_deg)),
+                                      math.radians(wrap_pm180_deg(r.course2_deg - pair.course2_deg)))
+            elif ua.can_turn and ub.can_change_speed:
+                r = nearest_safe_course_speed(pair, speed_per_degree=max(pair.speed2, 1e-3) / 30.0, side=side)
+                theta[a], speed[b] = math.radians(wrap_pm180_deg(r.course1_deg - pair.course1_deg)), r.speed2
+            elif ub.can_turn and ua.can_change_speed:
+                r = nearest_safe_course_speed(pair.swapped(), speed_per_degree=max(pair.speed1, 1e-3) / 30.0,
+                                              side=side)
+                theta[b], speed[a] = math.radians(wrap_pm180_deg(r.course1_deg - pair.course2_deg)), r.speed2
+            elif ua.can_change_speed or ub.can_change_speed:
+                r = nearest_safe_speeds(pair, side=side)
+                speed[a], speed[b] = r.speed1, r.speed2
+            else:
+                continue
+            if r.status is Status.OPTIMAL:
+                starts.append((f"analytic side {side} of {a_name}-{b_name}", theta, speed))
+    return starts
+
+
+def _guess_start(problem: _Problem, guess) -> tuple[str, np.ndarray, np.ndarray]:
+    """A user's warm start: a previous Resolution or a mapping name -> (course_deg, speed)."""
+    if isinstance(guess, Resolution):
+        guess = {m.uav: (m.course_deg, m.speed) for m in guess.manoeuvres}
+    if not isinstance(guess, Mapping):
+        raise InvalidTypeError(f"warm_start must be a Resolution or a mapping name -> (course_deg, speed), got {guess!r}")
+    theta, speed = np.zeros(len(problem.names)), problem.speed0.copy()
+    for name, (course_deg, v) in guess.items():
+        i = problem.encounter.index(name)
+        theta[i] = wrap_pi(math.radians(course_deg) - problem.course0[i])
+        speed[i] = float(v)
+    return "warm start", theta, speed
+
+
+def _resolution(problem, status, reason, theta, speed, objective, stats, alternatives, warm=None) -> Resolution:
+    enc = problem.encounter
+    d, t = problem.separations(theta, speed)
+    manoeuvres = []
+    for i, u in enumerate(enc.uavs):
+        changed = abs(speed[i] - u.speed) > 1e-12 * max(1.0, u.speed)
+        manoeuvres.append(Manoeuvre(u.name, float(math.degrees(problem.course0[i] + theta[i]) % 360.0),
+                                    float(speed[i]), 0.0, 0.0, "instant" if changed else "none", math.inf,
+                                    float(wrap_pm180_deg(math.degrees(theta[i])))))
+    seps = tuple(PairSeparation(enc.uavs[a].name, enc.uavs[b].name, float(d[a, b]), float(t[a, b]))
+                 for a, b in problem.structure.pairs)
+    return Resolution(status, reason, enc, tuple(manoeuvres), seps, {u.name: 0.0 for u in enc.uavs},
+                      float(objective), stats, tuple(alternatives), problem.speed_bounds,
+                      problem.limits.max_course_change_deg, warm or {})
+
+
+def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: Weights | None = None,
+          limits: Limits | None = None, warm_start=None, qp_solver: str = "osqp") -> Resolution:
+    """Choose the coordinated manoeuvre of an encounter (instantaneous manoeuvres at t = 0).
+
+    Parameters
+    ----------
+    encounter : Encounter
+        Two or more UAVs, ``d_min``; each UAV's ``can_turn`` / ``can_change_speed`` say what it may do
+        (a UAV that may do neither flies its programme: it is non-cooperative).
+    method : {"ipopt", "sqp"}
+        IPOPT through CasADi, or sequential QP with QP subproblems through qpsolvers.
+    weights : Weights
+        Objective weights (default: course changes in rad² plus relative speed changes squared).
+    limits : Limits
+        Largest course change and the speed factors (default: any course, braking only).
+    warm_start : Resolution or mapping of name to (course_deg, speed), optional
+        An extra start, tried with the analytic ones.
+    qp_solver : str
+        The qpsolvers back-end of the SQP method.
+
+    Returns
+    -------
+    Resolution
+        Checked by the closest-approach formula; ``Resolution.verify()`` flies it independently.
+    """
+    if not isinstance(encounter, Encounter):
+        raise InvalidTypeError(f"encounter must be an Encounter, got {encounter!r}")
+    method = _method(method)
+    weights = Weights() if weights is None else weights
+    limits = Limits() if limits is None else limits
+    for name, value, cls in (("weights", weights, Weights), ("limits", limits, Limits)):
+        if not isinstance(value, cls):
+            raise InvalidTypeError(f"{name} must be a {cls.__name__}, got {value!r}")
+    problem = _Problem(encounter, weights, limits)
+    n = len(problem.names)
+    zero, speed0 = np.zeros(n), problem.speed0
+    stats0 = SolverStats(method.value, 0, 0.0, 0.0, 0)
+    for (a, b), pair in zip(problem.structure.pairs, problem.pair_objects):
+        if pair.separation_lost:
+            return _resolution(problem, Status.LOSS_OF_SEPARATION,
+                               f"{problem.names[a]}-{problem.names[b]} already {pair.distance:.6g} m apart "
+                               f"(d_min {pair.d_min:.6g} m) at t = 0", zero, speed0, 0.0, stats0, ())
+    d0, _ = problem.separations(zero, speed0)
+    if not below_separation(d0, encounter.d_min).any():
+        return _resolution(problem, Status.NO_CONFLICT, "every pair keeps d_min on its programme", zero, speed0,
+                           0.0, stats0, ())
+    if problem.structure.n_vars == 0:
+        return _resolution(problem, Status.INFEASIBLE, "no UAV may turn or change speed", zero, speed0, 0.0,
+                           stats0, ())
+    t_build = time.perf_counter()
+    nlp, built = nlp_for(problem.structure)
+    build_time = time.perf_counter() - t_build
+    starts = _analytic_starts(problem) + ([_guess_start(problem, warm_start)] if warm_start is not None else [])
+    starts.append(("programme", zero, speed0.copy()))
+    backend = _backend(method, qp_solver)
+    tried, seen, best, iterations, solve_time = [], set(), None, 0, 0.0
+    for label, theta, speed in starts:
+        sides = problem.sides_at(theta, speed)
+        if sides in seen:
+            continue
+        seen.add(sides)
+        x0 = np.clip(nlp.decision(theta, speed), problem.lbx, problem.ubx)
+        warm = warm_start.warm if isinstance(warm_start, Resolution) and warm_start.warm.get("sides") == sides else {}
+        res = backend(nlp, x0, problem.parameters(sides), problem.lbx, problem.ubx, 0.0,
+                      warm.get("lam_g"), warm.get("lam_x"))
+        iterations += res.iterations
+        solve_time += res.solve_time
+        th, sp = nlp.unpack(res.x, speed0)
+        status = res.status
+        if status is Status.OPTIMAL and below_separation(problem.separations(th, sp)[0], encounter.d_min).any():
+            status = Status.NUMERICAL_ERROR  # the solver's word is not the evidence
+        tried.append(Alternative(label, sides, res.objective, status))
+        if status is Status.OPTIMAL and (best is None or res.objective < best[0]):
+            best = (res.objective, th, sp, res, sides)
+    stats = SolverStats(method.value, iterations, build_time if built else 0.0, solve_time, len(tried))
+    if best is None:
+        reason = "; ".join(f"{a.label}: {a.status.value}" for a in tried)
+        return _resolution(problem, Status.INFEASIBLE, f"no passing-side choice gave a separated manoeuvre ({reason})",
+                           zero, speed0, math.nan if False else 0.0, stats, tried)
+    objective, th, sp, res, sides = best
+    return _resolution(problem, Status.OPTIMAL, "", th, sp, objective, stats, tried,
+                       {"sides": sides, "lam_g": res.lam_g, "lam_x": res.lam_x})
+
+
+def _backend(method: Method, qp_solver: str):
+    if method is Method.IPOPT:
+        from .backends import ipopt
+        return ipopt.solve
+    from .backends import sqp
+    return lambda *args: sqp.solve(*args, qp_solver=qp_solver)

@@ -1,0 +1,86 @@
+"""Typed options of the optimiser: objective weights and manoeuvre limits."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+from . import _checks
+from .errors import InvalidInputError, InvalidTypeError
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Objective weights.
+
+    The objective is ``Σ_i (1 / r_i) [course θ_i² + speed (ΔV_i / s_i)²]`` with ``θ_i`` the
+    course change in radians, ``ΔV_i`` the speed change, ``s_i`` = ``speed_scale`` (m/s) or, when
+    it is None, UAV i's programme speed (so the term is the relative speed change), and ``r_i``
+    the UAV's responsibility (default 1; a UAV with responsibility 2 manoeuvres "twice as cheaply").
+
+    Attributes
+    ----------
+    course : float
+        Weight per rad² of course change (>= 0).
+    speed : float
+        Weight per squared (scaled) speed change (>= 0).
+    speed_scale : float or None
+        m/s; None for relative speed changes.
+    responsibility : mapping of UAV name to float
+        Who should manoeuvre more (> 0; UAVs not named have 1).
+    """
+
+    course: float = 1.0
+    speed: float = 1.0
+    speed_scale: float | None = None
+    responsibility: Mapping[str, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "course", _checks.non_negative("Weights.course", self.course))
+        object.__setattr__(self, "speed", _checks.non_negative("Weights.speed", self.speed))
+        if self.course == 0.0 and self.speed == 0.0:
+            raise InvalidInputError("Weights: course and speed weights are both 0 (nothing to minimise)")
+        if self.speed_scale is not None:
+            object.__setattr__(self, "speed_scale", _checks.positive("Weights.speed_scale", self.speed_scale))
+        if not isinstance(self.responsibility, Mapping):
+            raise InvalidTypeError(f"Weights.responsibility must be a mapping, got {self.responsibility!r}")
+        checked = {_checks.text("Weights.responsibility key", k):
+                   _checks.positive(f"Weights.responsibility[{k!r}]", v) for k, v in self.responsibility.items()}
+        object.__setattr__(self, "responsibility", MappingProxyType(checked))
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Limits of the manoeuvre, on top of each vehicle's speed range.
+
+    Attributes
+    ----------
+    max_course_change_deg : float
+        Largest course change of any UAV, degrees in (0, 180].
+    min_speed_factor, max_speed_factor : float
+        Evasion speed within ``[min_speed_factor, max_speed_factor] × programme speed``
+        (default: braking only, down to the vehicle's minimum).
+    """
+
+    max_course_change_deg: float = 180.0
+    min_speed_factor: float = 0.0
+    max_speed_factor: float = 1.0
+
+    def __post_init__(self) -> None:
+        k = _checks.positive("Limits.max_course_change_deg", self.max_course_change_deg)
+        if k > 180.0:
+            raise InvalidInputError(f"Limits.max_course_change_deg must be <= 180, got {k!r}")
+        lo = _checks.non_negative("Limits.min_speed_factor", self.min_speed_factor)
+        hi = _checks.positive("Limits.max_speed_factor", self.max_speed_factor)
+        if lo > 1.0 or hi < 1.0:
+            raise InvalidInputError(f"Limits: the programme speed must be allowed: need min_speed_factor <= 1 <= "
+                                    f"max_speed_factor, got {lo!r}, {hi!r}")
+        for name, v in (("max_course_change_deg", k), ("min_speed_factor", lo), ("max_speed_factor", hi)):
+            object.__setattr__(self, name, v)
+
+    @property
+    def max_course_change(self) -> float:
+        """In radians."""
+        return math.radians(self.max_course_change_deg)

@@ -1,0 +1,215 @@
+"""The optimiser's answer, and its independent check by fine simulation."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .encounter import Encounter
+from .status import Status
+
+VERIFY_RTOL = 1e-9
+"""``verify`` accepts a pair at ``d_min (1 - VERIFY_RTOL)``: optima lie exactly on the boundary."""
+VERIFY_SAMPLES = 4001
+"""Samples per pair over its closest-approach window before the local polish."""
+
+
+@dataclass(frozen=True)
+class Manoeuvre:
+    """What one UAV is told to do.
+
+    Attributes
+    ----------
+    uav : str
+    course_deg, speed : float
+        Evasion course (deg) and speed (m/s).
+    turn_onset, brake_onset : float
+        When the turn and the speed change start (s; 0 in the instantaneous model).
+    braking : str
+        "instant" in the instantaneous model (the dynamic model adds "active" / "passive"),
+        "none" when the speed is unchanged.
+    return_time : float
+        Start of the exit section back to the programme track (s); ``inf`` when the
+        evasion motion is held (the instantaneous model).
+    course_change_deg : float
+        Signed course change, degrees in (-180, 180].
+    """
+
+    uav: str
+    course_deg: float
+    speed: float
+    turn_onset: float
+    brake_onset: float
+    braking: str
+    return_time: float
+    course_change_deg: float
+
+
+@dataclass(frozen=True)
+class PairSeparation:
+    """Smallest distance of a pair over the horizon and when it happens."""
+
+    first: str
+    second: str
+    distance: float
+    time: float
+
+
+@dataclass(frozen=True)
+class SolverStats:
+    """Cost of a solve: build time is the one-off compilation of the NLP for this structure."""
+
+    method: str
+    iterations: int
+    build_time: float
+    solve_time: float
+    starts: int
+
+
+@dataclass(frozen=True)
+class Alternative:
+    """One enumerated discrete choice: the passing side of every pair, and what it gave."""
+
+    label: str
+    sides: tuple[int, ...]
+    objective: float
+    status: Status
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Sampled motion: arrays of shape (n_uav, len(t))."""
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    course_deg: np.ndarray
+    speed: np.ndarray
+
+
+@dataclass(frozen=True)
+class Verification:
+    """Result of the independent fine simulation.
+
+    Attributes
+    ----------
+    ok : bool
+        Every pair keeps ``d_min (1 - VERIFY_RTOL)`` and no limit is violated.
+    separations : tuple of PairSeparation
+        True minimum separation of each pair (dense sampling, then local polish).
+    violations : tuple of str
+        Limits found violated, in words.
+    """
+
+    ok: bool
+    separations: tuple[PairSeparation, ...]
+    violations: tuple[str, ...]
+
+    @property
+    def min_separation(self) -> float:
+        return min((s.distance for s in self.separations), default=math.inf)
+
+
+@dataclass(frozen=True)
+class Resolution:
+    """Result of :func:`deconflict_opt.solve`.
+
+    Attributes
+    ----------
+    status : Status
+    reason : str
+    encounter : Encounter
+    manoeuvres : tuple of Manoeuvre
+        One per UAV, in the encounter's order (unchanged motion for UAVs that hold).
+    separations : tuple of PairSeparation
+        Per pair, the closest approach with the manoeuvre.
+    time_loss : mapping of UAV name to seconds
+        Delay in regaining the programme track; 0 in the instantaneous model, which
+        has no return leg.
+    objective : float
+    stats : SolverStats
+    alternatives : tuple of Alternative
+        Every discrete choice tried, with its objective.
+    speed_bounds : tuple of (lo, hi)
+        The speed range each UAV was allowed (for :meth:`verify`).
+    max_course_change_deg : float
+    """
+
+    status: Status
+    reason: str
+    encounter: Encounter
+    manoeuvres: tuple[Manoeuvre, ...]
+    separations: tuple[PairSeparation, ...]
+    time_loss: Mapping[str, float]
+    objective: float
+    stats: SolverStats
+    alternatives: tuple[Alternative, ...]
+    speed_bounds: tuple[tuple[float, float], ...]
+    max_course_change_deg: float
+    warm: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def manoeuvre(self, uav: str) -> Manoeuvre:
+        """The manoeuvre of one UAV, by name."""
+        return self.manoeuvres[self.encounter.index(uav)]
+
+    def trajectory(self, t) -> Trajectory:
+        """Positions, courses and speeds at times ``t >= 0`` (s), manoeuvres taking effect at t = 0."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        k = np.radians([m.course_deg for m in self.manoeuvres])[:, None]
+        v = np.array([m.speed for m in self.manoeuvres])[:, None]
+        x0 = np.array([u.x for u in self.encounter.uavs])[:, None]
+        y0 = np.array([u.y for u in self.encounter.uavs])[:, None]
+        ones = np.ones_like(t)[None, :]
+        return Trajectory(t, x0 + v * np.sin(k) * t, y0 + v * np.cos(k) * t,
+                          np.degrees(k) * ones, v * ones)
+
+    def verify(self) -> Verification:
+        """Fly the manoeuvre by dense time sampling and report the true separations and limits.
+
+        Shares nothing with the optimiser's formulation (which uses collision-cone margins):
+        it samples each pair's distance over a window covering its closest approach and
+        polishes the smallest sample with a bounded scalar search.
+        """
+        from scipy.optimize import minimize_scalar
+
+        seps = []
+        names = [u.name for u in self.encounter.uavs]
+        d_min = self.encounter.d_min
+        for a in range(len(names)):
+            for b in range(a + 1, len(names)):
+                def dist(t, a=a, b=b):
+                    tr = self.trajectory(t)
+                    return np.hypot(tr.x[b] - tr.x[a], tr.y[b] - tr.y[a])
+                horizon = self._window(a, b)
+                ts = np.linspace(0.0, horizon, VERIFY_SAMPLES)
+                ds = dist(ts)
+                i = int(np.argmin(ds))
+                lo, hi = ts[max(0, i - 1)], ts[min(len(ts) - 1, i + 1)]
+                best_t, best_d = ts[i], ds[i]
+                if hi > lo:
+                    r = minimize_scalar(lambda s: float(dist(s)[0]), bounds=(lo, hi), method="bounded",
+                                        options={"xatol": 1e-9 * max(1.0, hi)})
+                    if r.fun < best_d:
+                        best_t, best_d = r.x, r.fun
+                seps.append(PairSeparation(names[a], names[b], float(best_d), float(best_t)))
+        violations = [f"{s.first}-{s.second}: separation {s.distance:.6g} m < d_min {d_min:.6g} m"
+                      for s in seps if s.distance < d_min * (1.0 - VERIFY_RTOL)]
+        for m, (lo, hi) in zip(self.manoeuvres, self.speed_bounds):
+            if not lo * (1 - 1e-12) <= m.speed <= hi * (1 + 1e-12):
+                violations.append(f"{m.uav}: speed {m.speed:.6g} m/s outside [{lo:.6g}, {hi:.6g}]")
+            if abs(m.course_change_deg) > self.max_course_change_deg + 1e-9:
+                violations.append(f"{m.uav}: course change {m.course_change_deg:.6g}° beyond "
+                                  f"±{self.max_course_change_deg:.6g}°")
+        return Verification(not violations, tuple(seps), tuple(violations))
+
+    def _window(self, a: int, b: int) -> float:
+        """A time window that contains the pair's closest approach (straight lines after t = 0)."""
+        tr = self.trajectory([0.0, 1.0])
+        rx, ry = tr.x[b, 0] - tr.x[a, 0], tr.y[b, 0] - tr.y[a, 0]
+        ux, uy = tr.x[b, 1] - tr.x[a, 1] - rx, tr.y[b, 1] - tr.y[a, 1] - ry
+        uu = ux * ux + uy * uy
+        t_star = max(0.0, -(rx * ux + ry * uy) / uu) if uu > 0 else 0.0
+        return 2.0 * t_star + 1.0
