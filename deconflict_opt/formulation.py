@@ -53,28 +53,34 @@ class Parameters:
     speed_weight: np.ndarray
     gamma: np.ndarray
     sign: np.ndarray
+    objective_scale: float = 1.0
 
     def vector(self) -> np.ndarray:
         return np.concatenate([self.course0, self.speed0, self.course_weight, self.speed_weight,
-                               self.gamma, self.sign])
+                               self.gamma, self.sign, [self.objective_scale]])
 
 
 class InstantaneousNLP:
     """Objective, constraints and their derivatives as compiled CasADi functions."""
 
     def __init__(self, structure: Structure) -> None:
+        """Build the expression graph (SX) of the objective and the pairwise constraints."""
         self.structure = structure
         n, pairs = structure.n, structure.pairs
         x = ca.SX.sym("x", structure.n_vars)
-        p = ca.SX.sym("p", 4 * n + 2 * len(pairs))
+        p = ca.SX.sym("p", 4 * n + 2 * len(pairs) + 1)
         k0, v0, wk, wv = (p[i * n:(i + 1) * n] for i in range(4))
-        gamma, sign = p[4 * n:4 * n + len(pairs)], p[4 * n + len(pairs):]
+        gamma, sign = p[4 * n:4 * n + len(pairs)], p[4 * n + len(pairs):4 * n + 2 * len(pairs)]
+        scale = p[-1]
         courses, speeds = self._motion(x, k0, v0)
         f = sum(wk[i] * (courses[i] - k0[i]) ** 2 + wv[i] * (speeds[i] - v0[i]) ** 2 for i in range(n))
         g = ca.vertcat(*[sign[q] * (speeds[a] * ca.sin(courses[a] - gamma[q]) - speeds[b] * ca.sin(courses[b] - gamma[q]))
                          for q, (a, b) in enumerate(pairs)]) if pairs else ca.SX.zeros(0)
-        self._x, self._p, self._f, self._g = x, p, f, g
+        # the solvers see f / scale, scale ~ the objective at the start: IPOPT's tolerances are
+        # relative to the problem's scaling, and manoeuvres of a fraction of a degree have f ~ 1e-5
+        self._x, self._p, self._f, self._g = x, p, f / scale, g
         self.objective = ca.Function("f", [x, p], [f])
+        self.scaled_objective = ca.Function("f_scaled", [x, p], [self._f])
         self.constraints = ca.Function("g", [x, p], [g])
 
     def _motion(self, x, k0, v0):

@@ -29,6 +29,12 @@ from .resolution import Alternative, Manoeuvre, PairSeparation, Resolution, Solv
 from .status import Status
 
 
+STOP_TOL = 1e-9
+"""Courses (rad) and relative speeds this close are the same motion (see ``_Problem.snapped``)."""
+OBJECTIVE_FLOOR = 1e-12
+"""Below this the start's objective is not used to scale the NLP (the programme itself, f = 0)."""
+
+
 class Method(str, Enum):
     """Numerical method of :func:`solve`."""
 
@@ -72,10 +78,11 @@ class _Problem:
         self.lbx = np.concatenate([np.full(nt, -span), lo[list(self.structure.speed)]])
         self.ubx = np.concatenate([np.full(nt, span), hi[list(self.structure.speed)]])
 
-    def parameters(self, sides) -> np.ndarray:
+    def parameters(self, sides, objective_scale: float = 1.0) -> np.ndarray:
         gamma = np.array([c.gamma(s) for c, s in zip(self.cones, sides)])
         sign = np.array([1.0 if s == 1 else -1.0 for s in sides])
-        return Parameters(self.course0, self.speed0, self.course_weight, self.speed_weight, gamma, sign).vector()
+        return Parameters(self.course0, self.speed0, self.course_weight, self.speed_weight, gamma, sign,
+                          objective_scale).vector()
 
     def sides_at(self, theta, speed) -> tuple[int, ...]:
         """Passing side of every pair at a motion: the cone boundary it is beyond (or nearest to)."""
@@ -86,9 +93,21 @@ class _Problem:
             sides.append(1 if m1 <= m2 else 2)
         return tuple(sides)
 
-    def separations(self, theta, speed) -> np.ndarray:
-        """Closest approach of every pair at a motion (the CPA formula, independent of the cones)."""
-        k = self.course0 + theta
+    def snapped(self, theta, speed):
+        """Courses (rad) and speeds with near-identical motions made identical.
+
+        A pair whose optimum is zero relative velocity (equal speeds, courses matched) is safe only
+        exactly there; an ulp apart, its relative course is anything. Copying one UAV's motion to
+        the other restores the exact point the solver converged to.
+        """
+        k, v = self.course0 + theta, np.array(speed, dtype=float)
+        for a, b in self.structure.pairs:
+            if abs(wrap_pi(k[a] - k[b])) <= STOP_TOL and abs(v[a] - v[b]) <= STOP_TOL * (v[a] + v[b]):
+                k[b], v[b] = k[a], v[a]
+        return k, v
+
+    def separations(self, k, speed) -> np.ndarray:
+        """Closest approach of every pair at courses ``k`` (rad) and speeds (the CPA formula, not the cones)."""
         x = np.array([u.x for u in self.encounter.uavs])
         y = np.array([u.y for u in self.encounter.uavs])
         d, t = pairwise_closest_approach(x, y, speed * np.sin(k), speed * np.cos(k))
@@ -141,15 +160,15 @@ def _guess_start(problem: _Problem, guess) -> tuple[str, np.ndarray, np.ndarray]
     return "warm start", theta, speed
 
 
-def _resolution(problem, status, reason, theta, speed, objective, stats, alternatives, warm=None) -> Resolution:
+def _resolution(problem, status, reason, k, speed, objective, stats, alternatives, warm=None) -> Resolution:
     enc = problem.encounter
-    d, t = problem.separations(theta, speed)
+    d, t = problem.separations(k, speed)
     manoeuvres = []
     for i, u in enumerate(enc.uavs):
         changed = abs(speed[i] - u.speed) > 1e-12 * max(1.0, u.speed)
-        manoeuvres.append(Manoeuvre(u.name, float(math.degrees(problem.course0[i] + theta[i]) % 360.0),
-                                    float(speed[i]), 0.0, 0.0, "instant" if changed else "none", math.inf,
-                                    float(wrap_pm180_deg(math.degrees(theta[i])))))
+        course = u.course_deg if k[i] == problem.course0[i] else float(math.degrees(k[i]) % 360.0)
+        manoeuvres.append(Manoeuvre(u.name, course, float(speed[i]), 0.0, 0.0, "instant" if changed else "none",
+                                    math.inf, float(wrap_pm180_deg(course - u.course_deg))))
     seps = tuple(PairSeparation(enc.uavs[a].name, enc.uavs[b].name, float(d[a, b]), float(t[a, b]))
                  for a, b in problem.structure.pairs)
     return Resolution(status, reason, enc, tuple(manoeuvres), seps, {u.name: 0.0 for u in enc.uavs},
@@ -193,18 +212,19 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     problem = _Problem(encounter, weights, limits)
     n = len(problem.names)
     zero, speed0 = np.zeros(n), problem.speed0
+    course0 = problem.course0
     stats0 = SolverStats(method.value, 0, 0.0, 0.0, 0)
     for (a, b), pair in zip(problem.structure.pairs, problem.pair_objects):
         if pair.separation_lost:
             return _resolution(problem, Status.LOSS_OF_SEPARATION,
                                f"{problem.names[a]}-{problem.names[b]} already {pair.distance:.6g} m apart "
-                               f"(d_min {pair.d_min:.6g} m) at t = 0", zero, speed0, 0.0, stats0, ())
-    d0, _ = problem.separations(zero, speed0)
+                               f"(d_min {pair.d_min:.6g} m) at t = 0", course0, speed0, 0.0, stats0, ())
+    d0, _ = problem.separations(course0, speed0)
     if not below_separation(d0, encounter.d_min).any():
-        return _resolution(problem, Status.NO_CONFLICT, "every pair keeps d_min on its programme", zero, speed0,
-                           0.0, stats0, ())
+        return _resolution(problem, Status.NO_CONFLICT, "every pair keeps d_min on its programme", course0,
+                           speed0, 0.0, stats0, ())
     if problem.structure.n_vars == 0:
-        return _resolution(problem, Status.INFEASIBLE, "no UAV may turn or change speed", zero, speed0, 0.0,
+        return _resolution(problem, Status.INFEASIBLE, "no UAV may turn or change speed", course0, speed0, 0.0,
                            stats0, ())
     t_build = time.perf_counter()
     nlp, built = nlp_for(problem.structure)
@@ -220,24 +240,25 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
         seen.add(sides)
         x0 = np.clip(nlp.decision(theta, speed), problem.lbx, problem.ubx)
         warm = warm_start.warm if isinstance(warm_start, Resolution) and warm_start.warm.get("sides") == sides else {}
-        res = backend(nlp, x0, problem.parameters(sides), problem.lbx, problem.ubx, 0.0,
-                      warm.get("lam_g"), warm.get("lam_x"))
+        f0 = float(nlp.objective(x0, problem.parameters(sides)))
+        p = problem.parameters(sides, f0 if f0 > OBJECTIVE_FLOOR else 1.0)
+        res = backend(nlp, x0, p, problem.lbx, problem.ubx, 0.0, warm.get("lam_g"), warm.get("lam_x"))
         iterations += res.iterations
         solve_time += res.solve_time
-        th, sp = nlp.unpack(res.x, speed0)
+        k, sp = problem.snapped(*nlp.unpack(res.x, speed0))
         status = res.status
-        if status is Status.OPTIMAL and below_separation(problem.separations(th, sp)[0], encounter.d_min).any():
+        if status is Status.OPTIMAL and below_separation(problem.separations(k, sp)[0], encounter.d_min).any():
             status = Status.NUMERICAL_ERROR  # the solver's word is not the evidence
         tried.append(Alternative(label, sides, res.objective, status))
         if status is Status.OPTIMAL and (best is None or res.objective < best[0]):
-            best = (res.objective, th, sp, res, sides)
+            best = (res.objective, k, sp, res, sides)
     stats = SolverStats(method.value, iterations, build_time if built else 0.0, solve_time, len(tried))
     if best is None:
         reason = "; ".join(f"{a.label}: {a.status.value}" for a in tried)
         return _resolution(problem, Status.INFEASIBLE, f"no passing-side choice gave a separated manoeuvre ({reason})",
-                           zero, speed0, math.nan if False else 0.0, stats, tried)
-    objective, th, sp, res, sides = best
-    return _resolution(problem, Status.OPTIMAL, "", th, sp, objective, stats, tried,
+                           course0, speed0, 0.0, stats, tried)
+    objective, k, sp, res, sides = best
+    return _resolution(problem, Status.OPTIMAL, "", k, sp, objective, stats, tried,
                        {"sides": sides, "lam_g": res.lam_g, "lam_x": res.lam_x})
 
 

@@ -32,6 +32,7 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None)
     elapsed = time.perf_counter() - t
     stats = solver.stats()
     code = stats.get("return_status", "unknown")
-    return BackendResult(np.array(out["x"]).reshape(-1), float(out["f"]), STATUS.get(code, Status.NUMERICAL_ERROR),
+    x = np.array(out["x"]).reshape(-1)
+    return BackendResult(x, float(nlp.objective(x, p)), STATUS.get(code, Status.NUMERICAL_ERROR),
                          code, int(stats.get("iter_count", 0)), elapsed, np.array(out["lam_g"]).reshape(-1),
                          np.array(out["lam_x"]).reshape(-1))

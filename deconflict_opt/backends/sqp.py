@@ -81,7 +81,8 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
     penalty = 1.0
 
     def merit(z):
-        return float(nlp.objective(z, p)) + penalty * float(np.sum(np.maximum(0.0, np.array(nlp.constraints(z, p)).ravel() - ubg)))
+        violation = np.maximum(0.0, np.array(nlp.constraints(z, p)).ravel() - ubg)
+        return float(nlp.scaled_objective(z, p)) + penalty * float(np.sum(violation))
 
     status, reason, it = Status.ITERATION_LIMIT, f"no convergence in {MAX_ITER} iterations", MAX_ITER
     for k in range(MAX_ITER):

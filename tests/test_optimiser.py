@@ -1,0 +1,180 @@
+"""The optimiser against the analytic method (the instantaneous limit), and its contract."""
+
+import dataclasses
+import math
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from deconflict_opt import (UAV, Encounter, InvalidInputError, InvalidTypeError, Limits, Pair, Status, Vehicle,
+                            Weights, solve)
+from deconflict_opt.analytic import nearest_safe_course_speed, nearest_safe_courses, nearest_safe_speeds
+from deconflict_opt.angles import wrap_pm180_deg
+from independent import random_pairs
+
+warnings.filterwarnings("ignore", module="qpsolvers")
+
+COURSE_TOL_DEG = 0.01    # issue 3: the NLP reproduces the analytic nearest point to 0.01°
+SPEED_RTOL = 1e-4        # ... and to 1e-4 relative in speed
+COST_RTOL = 1e-6         # IPOPT against SQP, and against the analytic cost
+TIE_RTOL = 1e-4          # two passing sides this close in cost: the point may be either
+IDEAL = Vehicle.ideal()
+PAIRS = random_pairs(31, 200)
+
+
+def _encounter(pair, turn=(True, True), speed=(True, True)):
+    enc = Encounter.from_pair(pair, IDEAL)
+    return dataclasses.replace(enc, uavs=tuple(dataclasses.replace(u, can_turn=t, can_change_speed=s)
+                                               for u, t, s in zip(enc.uavs, turn, speed)))
+
+
+def _tie(f, pair, **kw):
+    costs = sorted(f(pair, side=s, **kw).cost for s in (1, 2))
+    return costs[1] - costs[0] <= TIE_RTOL * costs[1]
+
+
+@pytest.mark.parametrize("method", ["ipopt", "sqp"])
+def test_courses_equal_the_analytic_nearest_point(method):
+    for pair in PAIRS:
+        ref = nearest_safe_courses(pair)
+        r = solve(_encounter(pair, speed=(False, False)), method=method, weights=Weights(course=1.0, speed=0.0))
+        assert r.status is Status.OPTIMAL, (pair, r.reason, r.alternatives)
+        assert r.objective == pytest.approx(math.radians(ref.cost) ** 2, rel=COST_RTOL, abs=1e-14), pair
+        if not _tie(nearest_safe_courses, pair):
+            for m, k in zip(r.manoeuvres, (ref.course1_deg, ref.course2_deg)):
+                assert abs(wrap_pm180_deg(m.course_deg - k)) <= COURSE_TOL_DEG, (pair, r.manoeuvres, ref)
+        assert r.verify().ok, r.verify().violations
+
+
+def test_speeds_equal_the_analytic_nearest_point():
+    for pair in PAIRS:
+        ref = nearest_safe_speeds(pair)
+        r = solve(_encounter(pair, turn=(False, False)), weights=Weights(course=0.0, speed=1.0, speed_scale=1.0))
+        if ref.status is not Status.OPTIMAL:
+            assert r.status is not Status.OPTIMAL or r.verify().ok
+            continue
+        assert r.status is Status.OPTIMAL, (pair, r.reason)
+        assert r.objective == pytest.approx(ref.cost ** 2, rel=COST_RTOL, abs=1e-14), pair
+        if not _tie(nearest_safe_speeds, pair):
+            for m, v in zip(r.manoeuvres, (ref.speed1, ref.speed2)):
+                assert m.speed == pytest.approx(v, rel=SPEED_RTOL, abs=1e-9), (pair, r.manoeuvres, ref)
+        assert r.verify().ok
+
+
+def test_course_and_speed_equal_the_analytic_nearest_point():
+    spd = 0.02  # m/s of speed worth one degree
+    weights = Weights(course=1.0, speed=1.0, speed_scale=spd * 180.0 / math.pi)
+    for pair in PAIRS:
+        ref = nearest_safe_course_speed(pair, spd)
+        r = solve(_encounter(pair, turn=(True, False), speed=(False, True)), weights=weights)
+        assert r.status is Status.OPTIMAL, (pair, r.reason)
+        assert r.objective == pytest.approx(math.radians(ref.cost) ** 2, rel=COST_RTOL, abs=1e-14), pair
+        if not _tie(nearest_safe_course_speed, pair, speed_per_degree=spd):
+            assert abs(wrap_pm180_deg(r.manoeuvres[0].course_deg - ref.course1_deg)) <= COURSE_TOL_DEG
+            assert r.manoeuvres[1].speed == pytest.approx(ref.speed2, rel=SPEED_RTOL, abs=1e-9)
+
+
+def test_ipopt_and_sqp_agree_on_three_uavs():
+    rng = np.random.default_rng(4)
+    checked = 0
+    while checked < 30:
+        uavs = tuple(UAV(f"U{i}", *rng.uniform(-3000, 3000, 2), rng.uniform(0, 360), rng.uniform(10, 30), IDEAL)
+                     for i in range(3))
+        try:
+            enc = Encounter(uavs, d_min=500.0)
+            a = solve(enc, method="ipopt")
+        except InvalidInputError:
+            continue
+        if a.status is not Status.OPTIMAL:
+            continue
+        b = solve(enc, method="sqp")
+        assert b.status is Status.OPTIMAL
+        assert b.objective == pytest.approx(a.objective, rel=COST_RTOL, abs=1e-12)
+        assert a.verify().ok and b.verify().ok
+        checked += 1
+
+
+def circle(n, radius=200 * 1852.0, speed=500 * 1852.0 / 3600, d=5 * 1852.0):
+    """The circle problem: n aircraft evenly on a circle, all flying to its centre."""
+    uavs = []
+    for i in range(n):
+        phi = 2 * math.pi * i / n
+        uavs.append(UAV(f"A{i}", radius * math.sin(phi), radius * math.cos(phi), math.degrees(phi) + 180.0,
+                        speed, IDEAL))
+    return Encounter(tuple(uavs), d_min=d)
+
+
+@pytest.mark.parametrize("n", [3, 5, 8])
+def test_circle_problem_beats_or_equals_the_roundabout(n):
+    enc = circle(n)
+    theta = math.asin(enc.d_min / (2 * 200 * 1852.0 * math.sin(math.pi / n)))
+    roundabout = {u.name: (u.course_deg + math.degrees(theta), u.speed) for u in enc.uavs}
+    r = solve(enc, weights=Weights(course=0.5, speed=0.5), limits=Limits(30.0, 0.94, 1.03), warm_start=roundabout)
+    assert r.status is Status.OPTIMAL and r.verify().ok
+    assert r.objective <= n * 0.5 * theta ** 2 * (1 + 1e-9)
+
+
+def test_statuses_and_reasons():
+    lost = Encounter((UAV("A", 0, 0, 0, 10, IDEAL), UAV("B", 0, 50, 180, 10, IDEAL)), d_min=100.0)
+    assert solve(lost).status is Status.LOSS_OF_SEPARATION and "A-B" in solve(lost).reason
+    calm = Encounter((UAV("A", 0, 0, 180, 10, IDEAL), UAV("B", 0, 5000, 0, 10, IDEAL)), d_min=100.0)
+    assert solve(calm).status is Status.NO_CONFLICT
+    frozen = Encounter((UAV("A", 0, 0, 0, 10, IDEAL, False, False), UAV("B", 0, 5000, 180, 10, IDEAL, False, False)),
+                       d_min=100.0)
+    r = solve(frozen)
+    assert r.status is Status.INFEASIBLE and "no UAV may" in r.reason
+
+
+def test_limits_can_make_it_infeasible():
+    head_on = Encounter((UAV("A", 0, 0, 0, 10, IDEAL, True, False), UAV("B", 0, 5000, 180, 10, IDEAL, True, False)),
+                        d_min=2000.0)
+    r = solve(head_on, limits=Limits(max_course_change_deg=1.0))
+    assert r.status is Status.INFEASIBLE and r.reason and r.alternatives
+
+
+def test_responsibility_shifts_the_manoeuvre():
+    pair = Pair(90, 3000.0, 45, 8.0, 315, 10.0, 1000.0)
+    enc = _encounter(pair, speed=(False, False))
+    even = solve(enc, weights=Weights(speed=0.0))
+    shifted = solve(enc, weights=Weights(speed=0.0, responsibility={"UAV1": 4.0}))
+    assert abs(shifted.manoeuvre("UAV1").course_change_deg) > abs(even.manoeuvre("UAV1").course_change_deg)
+    assert abs(shifted.manoeuvre("UAV2").course_change_deg) < abs(even.manoeuvre("UAV2").course_change_deg)
+
+
+def test_warm_start_from_a_previous_resolution():
+    enc = _encounter(PAIRS[0], speed=(False, False))
+    first = solve(enc, weights=Weights(speed=0.0))
+    again = solve(enc, weights=Weights(speed=0.0), warm_start=first)
+    assert again.objective == pytest.approx(first.objective, rel=1e-9)
+    assert any(a.label == "warm start" for a in again.alternatives) or again.stats.starts >= 1
+
+
+def test_bad_arguments_are_refused():
+    enc = _encounter(PAIRS[0])
+    with pytest.raises(InvalidInputError, match="method"):
+        solve(enc, method="simplex")
+    with pytest.raises(InvalidTypeError, match="weights"):
+        solve(enc, weights={"course": 1})
+    with pytest.raises(InvalidInputError, match="responsibility"):
+        solve(enc, weights=Weights(responsibility={"nobody": 2.0}))
+    with pytest.raises(InvalidTypeError, match="encounter"):
+        solve(PAIRS[0])
+    with pytest.raises(InvalidInputError, match="max_course_change_deg"):
+        Limits(max_course_change_deg=200)
+
+
+uav_states = st.tuples(st.floats(-5000, 5000), st.floats(-5000, 5000), st.floats(0, 360), st.floats(0, 30),
+                       st.booleans(), st.booleans())
+
+
+@given(st.lists(uav_states, min_size=2, max_size=4), st.sampled_from(["ipopt", "sqp"]))
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+def test_random_encounters_never_raise_and_optimal_verifies(states, method):
+    uavs = tuple(UAV(f"U{i}", x, y, k, v, IDEAL, t, s) for i, (x, y, k, v, t, s) in enumerate(states))
+    r = solve(Encounter(uavs, d_min=400.0), method=method)
+    assert isinstance(r.status, Status)
+    if r.status is Status.OPTIMAL:
+        assert r.verify().ok, r.verify().violations
