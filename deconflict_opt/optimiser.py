@@ -245,7 +245,8 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
         res = backend(nlp, x0, p, problem.lbx, problem.ubx, 0.0, warm.get("lam_g"), warm.get("lam_x"))
         iterations += res.iterations
         solve_time += res.solve_time
-        k, sp = problem.snapped(*nlp.unpack(res.x, speed0))
+        # bounds are exact: a solver's answer an ulp outside (IPOPT's -1e-17 for a full stop) is rounding
+        k, sp = problem.snapped(*nlp.unpack(np.clip(res.x, problem.lbx, problem.ubx), speed0))
         status = res.status
         if status is Status.OPTIMAL and below_separation(problem.separations(k, sp)[0], encounter.d_min).any():
             status = Status.NUMERICAL_ERROR  # the solver's word is not the evidence

@@ -28,7 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import _checks
-from ..angles import ArcSet, arc_endpoints, arcs_complement, arcs_contain, normalize_arcs, wrap_pi
+from ..angles import (ArcSet, arc_endpoints, arcs_complement, arcs_contain, normalize_arcs, wrap_pi,
+                      wrap_pm180_deg)
 from ..encounter import Pair
 from ..errors import InvalidInputError
 from ..status import Status
@@ -519,9 +520,11 @@ def nearest_safe_speeds(pair: Pair, min_speed1: float = 0.0, min_speed2: float =
                           "no braking manoeuvre within the speed ranges keeps d_min", **initial)
     cost, s1, s2 = best
     if s1 <= LIMIT_TOL and s2 <= LIMIT_TOL:
+        counter = abs(wrap_pm180_deg(pair.course1_deg - pair.course2_deg)) == 180.0
+        why = ("the relative course does not depend on the speeds (counter-courses)" if counter else
+               "every reachable pair of braked speeds is dangerous")
         return _unchanged(SafeSpeeds, pair, Status.NO_MANOEUVRE,
-                          "the relative course does not depend on the speeds (counter-courses): only "
-                          "stopping both UAVs would hold the distance", **initial)
+                          f"{why}: only stopping both UAVs would hold the distance", **initial)
     tol = MARGIN_RTOL * (pair.speed1 + pair.speed2)
     if _stopped(k1, s1, k2, s2):
         s1 = s2 = min(s1, s2)
