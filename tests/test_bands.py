@@ -19,6 +19,19 @@ pairs = st.builds(Pair, st.floats(0, 360), st.floats(1.01, 8.0), st.floats(0, 36
                   st.floats(0, 360), st.floats(0.05, 3.0), st.just(1.0))
 
 
+ILL_CONDITIONED = 1e-6  # |v1 - v2| below this times V1 + V2: D_min's rounding error exceeds EDGE_REL
+
+
+def _ill_conditioned(pair, **motion):
+    """Relative velocity (almost) zero: D_min depends on the rounding of a vanishing vector."""
+    m = {"course1_deg": pair.course1_deg, "speed1": pair.speed1, "course2_deg": pair.course2_deg,
+         "speed2": pair.speed2, **motion}
+    k1, k2 = math.radians(m["course1_deg"]), math.radians(m["course2_deg"])
+    w = math.hypot(m["speed1"] * math.sin(k1) - m["speed2"] * math.sin(k2),
+                   m["speed1"] * math.cos(k1) - m["speed2"] * math.cos(k2))
+    return w <= ILL_CONDITIONED * (m["speed1"] + m["speed2"])
+
+
 def _course_field(uav):
     return "course1_deg" if uav == 1 else "course2_deg"
 
@@ -34,12 +47,10 @@ def test_course_bands_agree_with_dense_sampling(pair, uav):
         np.min(np.abs(wrap_deg(k[:, None] - edges[None, :] + 180) - 180), axis=1) > EDGE_DEG
     assert np.array_equal(arcs_contain(bands, k)[far], danger[far])
     for e in edges:
-        d = float(pair_d_min(pair, **{_course_field(uav): e}))
-        other = pair.course2_deg if uav == 1 else pair.course1_deg
         # at equal speeds a band may end where the courses coincide: the relative velocity vanishes
         # there and D_min jumps (no value to compare, the edge position is the check)
-        stopped = pair.speed1 == pair.speed2 and abs(wrap_deg(e - other + 180) - 180) < 1e-9
-        assert stopped or d == pytest.approx(1.0, rel=EDGE_REL)
+        d = float(pair_d_min(pair, **{_course_field(uav): e}))
+        assert _ill_conditioned(pair, **{_course_field(uav): e}) or d == pytest.approx(1.0, rel=EDGE_REL)
 
 
 @given(pairs, st.sampled_from([1, 2]))
@@ -56,11 +67,9 @@ def test_speed_bands_agree_with_dense_sampling(pair, uav):
     edges = [e for band in bands for e in band if 0.0 < e < top]
     far = np.all([np.abs(v - e) > 1e-3 for e in edges], axis=0) if edges else np.ones_like(danger)
     assert np.array_equal(inside[far], danger[far])
-    other = pair.speed2 if uav == 1 else pair.speed1
-    for e in edges:  # in trail, a band may end where the speeds match (relative velocity zero)
-        parallel = abs(wrap_deg(pair.course1_deg - pair.course2_deg + 180) - 180) < 1e-9
-        stopped = parallel and e == pytest.approx(other, rel=1e-9)
-        assert stopped or float(pair_d_min(pair, **{field: e})) == pytest.approx(1.0, rel=EDGE_REL)
+    for e in edges:  # in trail, a band may end where the speeds match (relative velocity ~ zero)
+        assert _ill_conditioned(pair, **{field: e}) or \
+            float(pair_d_min(pair, **{field: e})) == pytest.approx(1.0, rel=EDGE_REL)
 
 
 def test_figure7_bands_and_rotation_invariance():
