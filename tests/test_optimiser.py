@@ -14,6 +14,7 @@ from deconflict_opt import (UAV, Encounter, InvalidInputError, InvalidTypeError,
 from deconflict_opt.analytic import nearest_safe_course_speed, nearest_safe_courses, nearest_safe_speeds
 from deconflict_opt.angles import wrap_pm180_deg
 from independent import random_pairs
+from validation import circle
 
 warnings.filterwarnings("ignore", module="qpsolvers")
 
@@ -97,24 +98,11 @@ def test_ipopt_and_sqp_agree_on_three_uavs():
         checked += 1
 
 
-def circle(n, radius=200 * 1852.0, speed=500 * 1852.0 / 3600, d=5 * 1852.0):
-    """The circle problem: n aircraft evenly on a circle, all flying to its centre."""
-    uavs = []
-    for i in range(n):
-        phi = 2 * math.pi * i / n
-        uavs.append(UAV(f"A{i}", radius * math.sin(phi), radius * math.cos(phi), math.degrees(phi) + 180.0,
-                        speed, IDEAL))
-    return Encounter(tuple(uavs), d_min=d)
-
-
 @pytest.mark.parametrize("n", [3, 5, 8])
 def test_circle_problem_beats_or_equals_the_roundabout(n):
-    enc = circle(n)
-    theta = math.asin(enc.d_min / (2 * 200 * 1852.0 * math.sin(math.pi / n)))
-    roundabout = {u.name: (u.course_deg + math.degrees(theta), u.speed) for u in enc.uavs}
-    r = solve(enc, weights=Weights(course=0.5, speed=0.5), limits=Limits(30.0, 0.94, 1.03), warm_start=roundabout)
-    assert r.status is Status.OPTIMAL and r.verify().ok
-    assert r.objective <= n * 0.5 * theta ** 2 * (1 + 1e-9)
+    row = circle.run(n, "ipopt")
+    assert row.ok, row
+    assert row.min_separation_nm >= 5.0 * (1 - 1e-9)
 
 
 def test_statuses_and_reasons():

@@ -25,6 +25,7 @@ STEP_TOL = 1e-10          # converged when the step (relative to 1 + |x|) is bel
 FEAS_TOL = 1e-9           # ... and the constraints are violated by less than this (m/s)
 EIG_FLOOR = 1e-8          # smallest Hessian eigenvalue, relative to the largest (and to 1)
 ELASTIC = 1e3             # price of a unit of elastic slack, relative to 1 + |∇f|
+ELASTIC_PATIENCE = 5      # elastic steps in a row before the choice of sides is declared infeasible
 QP_OPTIONS = {"osqp": dict(eps_abs=1e-10, eps_rel=1e-10, polish=True, max_iter=100000, verbose=False)}
 """Tight tolerances for OSQP (ADMM): its defaults (1e-3) would stall the outer iteration."""
 
@@ -55,7 +56,7 @@ def _qp_step(qpsolvers, h, grad, g, jac, ubg, lo, hi, solver):
     sol = _qp(qpsolvers, h, grad, jac, ubg - g, lo, hi, solver)
     if sol is not None:
         z = np.zeros(m) if sol.z is None else np.maximum(np.asarray(sol.z, dtype=float), 0.0)
-        return sol.x, z
+        return sol.x, z, False
     rho = ELASTIC * (1.0 + float(np.max(np.abs(grad), initial=0.0)))
     P = np.zeros((n + m, n + m))
     P[:n, :n] = h
@@ -65,7 +66,7 @@ def _qp_step(qpsolvers, h, grad, g, jac, ubg, lo, hi, solver):
     if sol is None:
         return None
     z = np.zeros(m) if sol.z is None else np.maximum(np.asarray(sol.z, dtype=float), 0.0)
-    return sol.x[:n], z
+    return sol.x[:n], z, True
 
 
 def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None, qp_solver: str = "osqp"
@@ -79,6 +80,7 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
     m = nlp.constraints.size1_out(0)
     lam = np.zeros(m) if lam_g0 is None else np.maximum(np.asarray(lam_g0, dtype=float), 0.0)
     penalty = 1.0
+    elastic_run = 0
 
     def merit(z):
         violation = np.maximum(0.0, np.array(nlp.constraints(z, p)).ravel() - ubg)
@@ -94,7 +96,12 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
         if step is None:
             status, reason, it = Status.NUMERICAL_ERROR, f"QP subproblem failed ({qp_solver})", k
             break
-        d, lam_qp = step
+        d, lam_qp, elastic = step
+        elastic_run = elastic_run + 1 if elastic else 0
+        if elastic_run > ELASTIC_PATIENCE:
+            status, reason, it = Status.INFEASIBLE, (f"linearised separation constraints infeasible for "
+                                                     f"{elastic_run} iterations in a row"), k
+            break
         violation = float(np.max(g - ubg, initial=0.0))
         if np.max(np.abs(d)) <= STEP_TOL * (1.0 + np.max(np.abs(x))) and violation <= FEAS_TOL:
             lam = lam_qp

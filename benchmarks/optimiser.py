@@ -1,0 +1,76 @@
+"""Speed of the optimiser: medians over repeats, measured in one run.
+
+``python -m benchmarks.optimiser [--quick]`` prints the table and writes it to
+``benchmarks/results/optimiser.txt``. Build time (the one-off compilation of an NLP structure) is
+reported apart from solve times.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import platform
+import statistics
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.analytic import median_time
+from deconflict_opt import KNOT, NMI, Encounter, Pair, Vehicle, Weights, solve
+from deconflict_opt.formulation import InstantaneousNLP, Structure
+from validation import circle
+
+RESULTS = Path(__file__).with_name("results") / "optimiser.txt"
+FIG7 = Pair(90, 3 * NMI, 45, 15 * KNOT, 315, 20 * KNOT, NMI)
+
+
+def _courses_only(pair: Pair) -> Encounter:
+    enc = Encounter.from_pair(pair, Vehicle.ideal())
+    return dataclasses.replace(enc, uavs=tuple(dataclasses.replace(u, can_change_speed=False) for u in enc.uavs))
+
+
+def run(quick: bool) -> list[tuple[str, str, str]]:
+    warnings.simplefilter("ignore")
+    rows = []
+    t = time.perf_counter()
+    InstantaneousNLP(Structure((True, True), (False, False))).ipopt(False)
+    rows.append(("build: 2-UAV course NLP + IPOPT instance", f"{1e3 * (time.perf_counter() - t):.1f} ms", "once per structure"))
+    enc = _courses_only(FIG7)
+    w = Weights(course=1.0, speed=0.0)
+    reps = 5 if quick else 30
+    first = solve(enc, weights=w)
+    for method, qp in (("ipopt", None), ("sqp", "osqp"), ("sqp", "daqp")):
+        kw = {"qp_solver": qp} if qp else {}
+        cold = median_time(lambda: solve(enc, method=method, weights=w, **kw), reps)
+        warm = median_time(lambda: solve(enc, method=method, weights=w, warm_start=first, **kw), reps)
+        r = solve(enc, method=method, weights=w, **kw)
+        label = method + (f"/{qp}" if qp else "")
+        rows.append((f"Fig. 7 instantaneous course solve, {label} (both sides, analytic starts)",
+                     f"median {1e3 * cold:.2f} ms; with warm start {1e3 * warm:.2f} ms",
+                     f"{r.stats.iterations} iterations over {r.stats.starts} starts"))
+    ns = (8,) if quick else (10, 20)
+    for n in ns:
+        times = [circle.run(n, "ipopt").seconds for _ in range(1 if quick else 3)]
+        rows.append((f"circle problem n = {n}, ipopt", f"median {1e3 * statistics.median(times):.0f} ms", "target <= 1 s at n = 20"))
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true")
+    args = parser.parse_args(argv)
+    rows = run(args.quick)
+    width = max(len(r[0]) for r in rows)
+    out = "\n".join([f"# optimiser benchmarks ({time.strftime('%Y-%m-%d')}, {platform.machine()}, Python "
+                     f"{platform.python_version()}, numpy {np.__version__}){' [quick]' if args.quick else ''}"]
+                    + [f"{a.ljust(width)} | {b} | {c}" for a, b, c in rows])
+    print(out)
+    if not args.quick:
+        RESULTS.write_text(out + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
