@@ -20,9 +20,11 @@ test: $(STAMP)  ## the whole test suite
 
 bench: $(STAMP)  ## the benchmarks; figures go to benchmarks/results/
 	$(PY) -m benchmarks.analytic
+	$(PY) -m benchmarks.optimiser
 
-validate: $(STAMP)  ## the paper's validation table
+validate: $(STAMP)  ## the validation campaigns: the paper's table, the circle problem
 	$(PY) -m validation.paper
+	$(PY) -m validation.circle
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from numbers import Real
 
+import numpy as np
+
 from .errors import InvalidInputError, InvalidTypeError
 
 
@@ -40,9 +42,10 @@ def positive_or_inf(field: str, value: object) -> float:
 
 
 def boolean(field: str, value: object) -> bool:
-    if not isinstance(value, bool):
+    """A bool (numpy's bool too); integers and strings are refused."""
+    if not isinstance(value, (bool, np.bool_)):
         raise InvalidTypeError(f"{field} must be a bool, got {value!r}")
-    return value
+    return bool(value)
 
 
 def text(field: str, value: object) -> str:

@@ -123,8 +123,8 @@ class UAV:
                 f"{where}: speed {speed!r} m/s is outside the range of vehicle {self.vehicle.name!r} "
                 f"[{self.vehicle.min_speed}, {self.vehicle.max_speed}] m/s")
         object.__setattr__(self, "speed", speed)
-        _checks.boolean(f"{where}: can_turn", self.can_turn)
-        _checks.boolean(f"{where}: can_change_speed", self.can_change_speed)
+        object.__setattr__(self, "can_turn", _checks.boolean(f"{where}: can_turn", self.can_turn))
+        object.__setattr__(self, "can_change_speed", _checks.boolean(f"{where}: can_change_speed", self.can_change_speed))
 
     @property
     def velocity(self) -> tuple[float, float]:
