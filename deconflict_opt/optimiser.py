@@ -20,7 +20,7 @@ from .analytic import (closest_approach, disturbance_matrix, nearest_safe_course
                        nearest_safe_speeds)
 from .analytic.cone import CollisionCone
 from .analytic.cpa import below_separation, pairwise_closest_approach
-from .angles import wrap_pm180_deg, wrap_pi
+from .angles import FULL_CIRCLE, arcs_complement, arcs_intersection, wrap_pi, wrap_pm180_deg
 from .encounter import Encounter
 from .errors import InvalidInputError, InvalidTypeError
 from .formulation import Parameters, Structure, nlp_for
@@ -73,10 +73,40 @@ class _Problem:
         pairs = self.structure.pairs
         self.pair_objects = [encounter.pair(a, b) for a, b in pairs]
         self.cones = [None if p.separation_lost else CollisionCone.of(p) for p in self.pair_objects]
-        nt = sum(self.structure.turn)
-        span = limits.max_course_change
-        self.lbx = np.concatenate([np.full(nt, -span), lo[list(self.structure.speed)]])
-        self.ubx = np.concatenate([np.full(nt, span), hi[list(self.structure.speed)]])
+        self.speed_lo, self.speed_hi = lo, hi
+        self.windows = [self._course_windows(i) if u.can_turn else [] for i, u in enumerate(uavs)]
+
+    def _course_windows(self, i: int) -> list[tuple[float, float]]:
+        """Intervals of course change (rad) allowed to UAV i: within ±max change, outside hazard sectors."""
+        k0 = math.degrees(self.course0[i])
+        span = self.limits.max_course_change_deg
+        reach = FULL_CIRCLE if span >= 180.0 else ((k0 - span, k0 + span),)
+        windows = []
+        for lo, hi in arcs_intersection(reach, arcs_complement(self.encounter.forbidden_courses(i))):
+            start = float(wrap_pm180_deg(lo - k0))
+            end = start + ((hi - lo) % 360.0 or 360.0)
+            pieces = [(start, end)] if end <= 180.0 else [(start, 180.0), (-180.0, end - 360.0)]
+            windows += [(math.radians(a), math.radians(b)) for a, b in pieces if b > a]
+        return windows
+
+    def bounds_for(self, theta) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
+        """Bounds of the decision vector with each turning UAV in the allowed window nearest ``theta``.
+
+        The allowed courses are a union of windows (hazard sectors cut them): which window is a
+        discrete choice, taken from the start like the passing sides.
+        """
+        lo, hi, chosen = [], [], []
+        for i, windows in enumerate(self.windows):
+            if not self.structure.turn[i]:
+                continue
+            gaps = [0.0 if a <= theta[i] <= b else min(abs(theta[i] - a), abs(theta[i] - b)) for a, b in windows]
+            j = int(np.argmin(gaps))
+            lo.append(windows[j][0])
+            hi.append(windows[j][1])
+            chosen.append(j)
+        speed = list(self.structure.speed)
+        return (np.concatenate([lo, self.speed_lo[speed]]), np.concatenate([hi, self.speed_hi[speed]]),
+                tuple(chosen))
 
     def parameters(self, sides, objective_scale: float = 1.0) -> np.ndarray:
         gamma = np.array([c.gamma(s) for c, s in zip(self.cones, sides)])
@@ -125,16 +155,16 @@ def _analytic_starts(problem: _Problem):
         ua, ub = enc.uavs[a], enc.uavs[b]
         for side in (1, 2):
             theta, speed = np.zeros(len(enc.uavs)), problem.speed0.copy()
+            fa, fb = enc.forbidden_courses(a), enc.forbidden_courses(b)
             if ua.can_turn and ub.can_turn:
-                r = nearest_safe_courses(pair, side=side)
+                r = nearest_safe_courses(pair, fa, fb, side=side)
                 theta[a], theta[b] = (math.radians(wrap_pm180_deg(r.course1_deg - pair.course1_deg)),
                                       math.radians(wrap_pm180_deg(r.course2_deg - pair.course2_deg)))
             elif ua.can_turn and ub.can_change_speed:
-                r = nearest_safe_course_speed(pair, speed_per_degree=max(pair.speed2, 1e-3) / 30.0, side=side)
+                r = nearest_safe_course_speed(pair, max(pair.speed2, 1e-3) / 30.0, fa, side=side)
                 theta[a], speed[b] = math.radians(wrap_pm180_deg(r.course1_deg - pair.course1_deg)), r.speed2
             elif ub.can_turn and ua.can_change_speed:
-                r = nearest_safe_course_speed(pair.swapped(), speed_per_degree=max(pair.speed1, 1e-3) / 30.0,
-                                              side=side)
+                r = nearest_safe_course_speed(pair.swapped(), max(pair.speed1, 1e-3) / 30.0, fb, side=side)
                 theta[b], speed[a] = math.radians(wrap_pm180_deg(r.course1_deg - pair.course2_deg)), r.speed2
             elif ua.can_change_speed or ub.can_change_speed:
                 r = nearest_safe_speeds(pair, side=side)
@@ -226,6 +256,10 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     if problem.structure.n_vars == 0:
         return _resolution(problem, Status.INFEASIBLE, "no UAV may turn or change speed", course0, speed0, 0.0,
                            stats0, ())
+    boxed = [name for name, turn, w in zip(problem.names, problem.structure.turn, problem.windows) if turn and not w]
+    if boxed:
+        return _resolution(problem, Status.INFEASIBLE, f"every course within ±{limits.max_course_change_deg:g}° is "
+                           f"forbidden to {', '.join(boxed)} (hazard sectors)", course0, speed0, 0.0, stats0, ())
     t_build = time.perf_counter()
     nlp, built = nlp_for(problem.structure)
     build_time = time.perf_counter() - t_build
@@ -235,18 +269,19 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     tried, seen, best, iterations, solve_time = [], set(), None, 0, 0.0
     for label, theta, speed in starts:
         sides = problem.sides_at(theta, speed)
-        if sides in seen:
+        lbx, ubx, windows = problem.bounds_for(theta)
+        if (sides, windows) in seen:
             continue
-        seen.add(sides)
-        x0 = np.clip(nlp.decision(theta, speed), problem.lbx, problem.ubx)
+        seen.add((sides, windows))
+        x0 = np.clip(nlp.decision(theta, speed), lbx, ubx)
         warm = warm_start.warm if isinstance(warm_start, Resolution) and warm_start.warm.get("sides") == sides else {}
         f0 = float(nlp.objective(x0, problem.parameters(sides)))
         p = problem.parameters(sides, f0 if f0 > OBJECTIVE_FLOOR else 1.0)
-        res = backend(nlp, x0, p, problem.lbx, problem.ubx, 0.0, warm.get("lam_g"), warm.get("lam_x"))
+        res = backend(nlp, x0, p, lbx, ubx, 0.0, warm.get("lam_g"), warm.get("lam_x"))
         iterations += res.iterations
         solve_time += res.solve_time
         # bounds are exact: a solver's answer an ulp outside (IPOPT's -1e-17 for a full stop) is rounding
-        k, sp = problem.snapped(*nlp.unpack(np.clip(res.x, problem.lbx, problem.ubx), speed0))
+        k, sp = problem.snapped(*nlp.unpack(np.clip(res.x, lbx, ubx), speed0))
         status = res.status
         if status is Status.OPTIMAL and below_separation(problem.separations(k, sp)[0], encounter.d_min).any():
             status = Status.NUMERICAL_ERROR  # the solver's word is not the evidence

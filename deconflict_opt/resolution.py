@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .angles import arcs_contain
 from .encounter import Encounter
 from .status import Status
 
@@ -200,6 +201,9 @@ class Resolution:
         for m, (lo, hi) in zip(self.manoeuvres, self.speed_bounds):
             if not lo * (1 - 1e-12) <= m.speed <= hi * (1 + 1e-12):
                 violations.append(f"{m.uav}: speed {m.speed:.6g} m/s outside [{lo:.6g}, {hi:.6g}]")
+            forbidden = self.encounter.forbidden_courses(m.uav)
+            if m.course_change_deg != 0.0 and arcs_contain(forbidden, m.course_deg, tol_deg=-1e-9):
+                violations.append(f"{m.uav}: course {m.course_deg:.6g}° inside a forbidden sector {forbidden}")
             if abs(m.course_change_deg) > self.max_course_change_deg + 1e-9:
                 violations.append(f"{m.uav}: course change {m.course_change_deg:.6g}° beyond "
                                   f"±{self.max_course_change_deg:.6g}°")

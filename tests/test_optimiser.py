@@ -9,7 +9,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from deconflict_opt import (UAV, Encounter, InvalidInputError, InvalidTypeError, Limits, Pair, Status, Vehicle,
+from deconflict_opt import (UAV, CourseSector, Encounter, InvalidInputError, InvalidTypeError, Limits, Pair, Status, Vehicle,
                             Weights, solve)
 from deconflict_opt.analytic import nearest_safe_course_speed, nearest_safe_courses, nearest_safe_speeds
 from deconflict_opt.angles import wrap_pm180_deg
@@ -103,6 +103,25 @@ def test_circle_problem_beats_or_equals_the_roundabout(n):
     row = circle.run(n, "ipopt")
     assert row.ok, row
     assert row.min_separation_nm >= 5.0 * (1 - 1e-9)
+
+
+def test_hazard_sectors_equal_the_analytic_nearest_point():
+    rng = np.random.default_rng(8)
+    for pair in PAIRS[:60]:
+        free = nearest_safe_courses(pair)
+        sectors = []
+        for k, uav in ((free.course1_deg, "UAV1"), (free.course2_deg, "UAV2")):  # cover the free optimum
+            lo = k - rng.uniform(0.5, 20)
+            sectors.append(CourseSector(uav, lo, k + rng.uniform(0.5, 20)))
+        enc = dataclasses.replace(_encounter(pair, speed=(False, False)), hazards=tuple(sectors))
+        ref = nearest_safe_courses(pair, enc.forbidden_courses("UAV1"), enc.forbidden_courses("UAV2"))
+        r = solve(enc, weights=Weights(course=1.0, speed=0.0))
+        if ref.status is not Status.OPTIMAL:
+            assert r.status is not Status.OPTIMAL
+            continue
+        assert r.status is Status.OPTIMAL, (pair, r.reason)
+        assert r.objective == pytest.approx(math.radians(ref.cost) ** 2, rel=1e-6), (pair, sectors, r.alternatives)
+        assert r.verify().ok, r.verify().violations
 
 
 def test_statuses_and_reasons():
