@@ -29,6 +29,8 @@ from .resolution import Alternative, Manoeuvre, PairSeparation, Resolution, Solv
 from .status import Status
 
 
+RELATIVE_SPEED_FLOOR = 0.01
+"""m/s: relative speed changes are taken relative to at least this (a hovering UAV has no scale)."""
 STOP_TOL = 1e-9
 """Courses (rad) and relative speeds this close are the same motion (see ``_Problem.snapped``)."""
 OBJECTIVE_FLOOR = 1e-12
@@ -63,7 +65,8 @@ class _Problem:
         self.course0 = np.radians([u.course_deg for u in uavs])
         self.speed0 = np.array([u.speed for u in uavs])
         r = np.array([weights.responsibility.get(n, 1.0) for n in self.names])
-        scale = np.full(len(uavs), weights.speed_scale) if weights.speed_scale else np.where(self.speed0 > 0, self.speed0, 1.0)
+        scale = (np.full(len(uavs), weights.speed_scale) if weights.speed_scale
+                 else np.maximum(self.speed0, RELATIVE_SPEED_FLOOR))
         self.course_weight = weights.course / r
         self.speed_weight = weights.speed / (r * scale ** 2)
         lo = np.array([max(u.vehicle.min_speed, limits.min_speed_factor * u.speed) for u in uavs])
@@ -77,14 +80,22 @@ class _Problem:
         self.windows = [self._course_windows(i) if u.can_turn else [] for i, u in enumerate(uavs)]
 
     def _course_windows(self, i: int) -> list[tuple[float, float]]:
-        """Intervals of course change (rad) allowed to UAV i: within ±max change, outside hazard sectors."""
+        """Intervals of course change (rad) allowed to UAV i: within ±max change, outside hazard sectors.
+
+        Worked out relative to the programme course, so the only cut of the θ line is the reverse
+        course (θ = ±180°), where θ's own range ends anyway.
+        """
         k0 = math.degrees(self.course0[i])
         span = self.limits.max_course_change_deg
-        reach = FULL_CIRCLE if span >= 180.0 else ((k0 - span, k0 + span),)
+        reach = FULL_CIRCLE if span >= 180.0 else ((-span, span),)
+        forbidden = [(lo - k0, hi - k0 + (360.0 if hi - lo >= 360.0 else 0.0))
+                     for lo, hi in self.encounter.forbidden_courses(i)]
         windows = []
-        for lo, hi in arcs_intersection(reach, arcs_complement(self.encounter.forbidden_courses(i))):
-            start = float(wrap_pm180_deg(lo - k0))
-            end = start + ((hi - lo) % 360.0 or 360.0)
+        for lo, hi in arcs_intersection(reach, arcs_complement(forbidden)):
+            if (lo, hi) == FULL_CIRCLE[0]:
+                return [(-math.pi, math.pi)]
+            start = float(wrap_pm180_deg(lo))
+            end = start + (hi - lo) % 360.0
             pieces = [(start, end)] if end <= 180.0 else [(start, 180.0), (-180.0, end - 360.0)]
             windows += [(math.radians(a), math.radians(b)) for a, b in pieces if b > a]
         return windows

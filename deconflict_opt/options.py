@@ -17,7 +17,7 @@ class Weights:
 
     The objective is ``Σ_i (1 / r_i) [course θ_i² + speed (ΔV_i / s_i)²]`` with ``θ_i`` the
     course change in radians, ``ΔV_i`` the speed change, ``s_i`` = ``speed_scale`` (m/s) or, when
-    it is None, UAV i's programme speed (so the term is the relative speed change), and ``r_i``
+    it is None, UAV i's programme speed (at least 0.01 m/s; the term is the relative speed change), and ``r_i``
     the UAV's responsibility (default 1; a UAV with responsibility 2 manoeuvres "twice as cheaply").
 
     Attributes

@@ -211,9 +211,10 @@ class Resolution:
 
     def _window(self, a: int, b: int) -> float:
         """A time window that contains the pair's closest approach (straight lines after t = 0)."""
-        tr = self.trajectory([0.0, 1.0])
-        rx, ry = tr.x[b, 0] - tr.x[a, 0], tr.y[b, 0] - tr.y[a, 0]
-        ux, uy = tr.x[b, 1] - tr.x[a, 1] - rx, tr.y[b, 1] - tr.y[a, 1] - ry
-        uu = ux * ux + uy * uy
-        t_star = max(0.0, -(rx * ux + ry * uy) / uu) if uu > 0 else 0.0
-        return 2.0 * t_star + 1.0
+        ua, ub = self.encounter.uavs[a], self.encounter.uavs[b]
+        ma, mb = self.manoeuvres[a], self.manoeuvres[b]
+        va = ma.speed * np.array([math.sin(math.radians(ma.course_deg)), math.cos(math.radians(ma.course_deg))])
+        vb = mb.speed * np.array([math.sin(math.radians(mb.course_deg)), math.cos(math.radians(mb.course_deg))])
+        r, u = np.array([ub.x - ua.x, ub.y - ua.y]), vb - va
+        uu = float(u @ u)
+        return 2.0 * max(0.0, -float(r @ u) / uu) + 1.0 if uu > 0 else 1.0

@@ -14,6 +14,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from scipy import sparse
 
 from ..errors import DeconflictError
 from ..formulation import InstantaneousNLP
@@ -26,7 +27,9 @@ FEAS_TOL = 1e-9           # ... and the constraints are violated by less than th
 EIG_FLOOR = 1e-8          # smallest Hessian eigenvalue, relative to the largest (and to 1)
 ELASTIC = 1e3             # price of a unit of elastic slack, relative to 1 + |∇f|
 ELASTIC_PATIENCE = 5      # elastic steps in a row before the choice of sides is declared infeasible
-QP_OPTIONS = {"osqp": dict(eps_abs=1e-10, eps_rel=1e-10, polish=True, max_iter=100000, verbose=False)}
+QP_OPTIONS = {"osqp": dict(eps_abs=1e-10, eps_rel=1e-10, polishing=True, max_iter=100000, verbose=False)}
+SPARSE = {"osqp"}
+"""Back-ends that take sparse matrices (qpsolvers would convert, with a warning, on every call)."""
 """Tight tolerances for OSQP (ADMM): its defaults (1e-3) would stall the outer iteration."""
 
 
@@ -45,8 +48,14 @@ def _positive_definite(h: np.ndarray) -> np.ndarray:
 
 
 def _qp(qpsolvers, P, q, G, h, lb, ub, solver):
+    """One QP through qpsolvers; None when the back-end finds no solution or fails outright."""
+    if solver in SPARSE:
+        P, G = sparse.csc_matrix(P), sparse.csc_matrix(G)
     problem = qpsolvers.Problem(P, q, G, h, None, None, lb, ub)
-    sol = qpsolvers.solve_problem(problem, solver=solver, **QP_OPTIONS.get(solver, {}))
+    try:
+        sol = qpsolvers.solve_problem(problem, solver=solver, **QP_OPTIONS.get(solver, {}))
+    except Exception:  # noqa: BLE001 - a back-end's failure is a status of the SQP method, not a crash
+        return None
     return sol if sol.found and sol.x is not None else None
 
 
