@@ -12,6 +12,7 @@ slacks keep every subproblem feasible when the linearisation is not.
 from __future__ import annotations
 
 import time
+import warnings
 
 import numpy as np
 from scipy import sparse
@@ -53,7 +54,9 @@ def _qp(qpsolvers, P, q, G, h, lb, ub, solver):
         P, G = sparse.csc_matrix(P), sparse.csc_matrix(G)
     problem = qpsolvers.Problem(P, q, G, h, None, None, lb, ub)
     try:
-        sol = qpsolvers.solve_problem(problem, solver=solver, **QP_OPTIONS.get(solver, {}))
+        with warnings.catch_warnings():  # an infeasible QP is expected (it sends us elastic), not news
+            warnings.simplefilter("ignore")
+            sol = qpsolvers.solve_problem(problem, solver=solver, **QP_OPTIONS.get(solver, {}))
     except Exception:  # noqa: BLE001 - a back-end's failure is a status of the SQP method, not a crash
         return None
     return sol if sol.found and sol.x is not None else None
