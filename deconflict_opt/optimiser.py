@@ -277,7 +277,7 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     starts = _analytic_starts(problem) + ([_guess_start(problem, warm_start)] if warm_start is not None else [])
     starts.append(("programme", zero, speed0.copy()))
     backend = _backend(method, qp_solver)
-    tried, seen, best, iterations, solve_time = [], set(), None, 0, 0.0
+    tried, seen, best, iterations, solve_time, boxes = [], set(), None, 0, 0.0, []
     for label, theta, speed in starts:
         sides = problem.sides_at(theta, speed)
         lbx, ubx, windows = problem.bounds_for(theta)
@@ -285,6 +285,7 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
             continue
         seen.add((sides, windows))
         x0 = np.clip(nlp.decision(theta, speed), lbx, ubx)
+        boxes.append((x0, lbx, ubx))
         warm = warm_start.warm if isinstance(warm_start, Resolution) and warm_start.warm.get("sides") == sides else {}
         f0 = float(nlp.objective(x0, problem.parameters(sides)))
         p = problem.parameters(sides, f0 if f0 > OBJECTIVE_FLOOR else 1.0)
@@ -301,12 +302,64 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
             best = (res.objective, k, sp, res, sides)
     stats = SolverStats(method.value, iterations, build_time if built else 0.0, solve_time, len(tried))
     if best is None:
-        reason = "; ".join(f"{a.label}: {a.status.value}" for a in tried)
-        return _resolution(problem, Status.INFEASIBLE, f"no passing-side choice gave a separated manoeuvre ({reason})",
-                           course0, speed0, 0.0, stats, tried)
+        k, sp, reason = _recovery(problem, nlp, boxes)
+        return _resolution(problem, Status.INFEASIBLE, reason, k, sp, float(nlp.objective(
+            nlp.decision(k - course0, sp), problem.parameters(tried[0].sides))), stats, tried)
     objective, k, sp, res, sides = best
     return _resolution(problem, Status.OPTIMAL, "", k, sp, objective, stats, tried,
                        {"sides": sides, "lam_g": res.lam_g, "lam_x": res.lam_x})
+
+
+def _recovery(problem: _Problem, nlp, boxes) -> tuple[np.ndarray, np.ndarray, str]:
+    """When no manoeuvre keeps d_min: the one that maximises the smallest separation, and why.
+
+    Like DAIDALUS's recovery bands. The smallest closest approach over all pairs is maximised by
+    a bounded derivative-free search (Powell) from every start tried, within the same limits and
+    hazard windows; the reason names the binding pair and the limits the answer sits on.
+    """
+    from scipy.optimize import minimize
+
+    names, pairs = problem.names, problem.structure.pairs
+    speed0 = problem.speed0
+
+    def motion(x, lbx, ubx):
+        return problem.snapped(*nlp.unpack(np.clip(x, lbx, ubx), speed0))
+
+    def smallest(x, lbx, ubx):
+        d = problem.separations(*motion(x, lbx, ubx))[0]
+        return min(d[a, b] for a, b in pairs)
+
+    best = None
+    for x0, lbx, ubx in boxes:
+        x = x0
+        if x.size:
+            r = minimize(lambda z: -smallest(z, lbx, ubx), x0, method="Powell", bounds=list(zip(lbx, ubx)),
+                         options={"xtol": 1e-8, "ftol": 1e-12, "maxfev": 400 * x.size})
+            x = np.clip(r.x, lbx, ubx)
+        value = smallest(x, lbx, ubx)
+        if best is None or value > best[0]:
+            best = (value, x, lbx, ubx)
+    value, x, lbx, ubx = best
+    k, sp = motion(x, lbx, ubx)
+    d = problem.separations(k, sp)[0]
+    a, b = min(pairs, key=lambda q: d[q])
+    scale = np.maximum(1.0, np.abs(ubx - lbx))
+    binding, i_x = [], 0
+    for i, name in enumerate(names):
+        if problem.structure.turn[i]:
+            if min(x[i_x] - lbx[i_x], ubx[i_x] - x[i_x]) <= 1e-6 * scale[i_x]:
+                binding.append(f"{name} at a course limit")
+            i_x += 1
+    for i, name in enumerate(names):
+        if problem.structure.speed[i]:
+            if x[i_x] - lbx[i_x] <= 1e-6 * scale[i_x]:
+                binding.append(f"{name} at its lowest speed")
+            elif ubx[i_x] - x[i_x] <= 1e-6 * scale[i_x]:
+                binding.append(f"{name} at its highest allowed speed")
+            i_x += 1
+    limits = "; binding: " + ", ".join(binding) if binding else ""
+    return k, sp, (f"no manoeuvre within the limits keeps d_min {problem.encounter.d_min:.6g} m: the best "
+                   f"reaches {value:.6g} m between {names[a]} and {names[b]}{limits}")
 
 
 def _backend(method: Method, qp_solver: str):

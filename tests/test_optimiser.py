@@ -139,7 +139,14 @@ def test_limits_can_make_it_infeasible():
     head_on = Encounter((UAV("A", 0, 0, 0, 10, IDEAL, True, False), UAV("B", 0, 5000, 180, 10, IDEAL, True, False)),
                         d_min=2000.0)
     r = solve(head_on, limits=Limits(max_course_change_deg=1.0))
-    assert r.status is Status.INFEASIBLE and r.reason and r.alternatives
+    assert r.status is Status.INFEASIBLE and r.alternatives
+    assert "best reaches" in r.reason and "A-B" not in r.reason and "course limit" in r.reason
+    # the recovery manoeuvre: both turn the full degree, to opposite sides, maximising the miss distance
+    changes = [m.course_change_deg for m in r.manoeuvres]
+    assert changes[0] == pytest.approx(changes[1], abs=1e-6) and abs(changes[0]) == pytest.approx(1.0, abs=1e-6)
+    miss = r.separations[0].distance
+    assert 0.0 < miss < 2000.0
+    assert miss == pytest.approx(r.verify().separations[0].distance, rel=1e-6)
 
 
 def test_responsibility_shifts_the_manoeuvre():
