@@ -174,18 +174,24 @@ def _sector_feasible_coarse(case):
     return _coarse_feasible(f, ((-180.0, 180.0), (-180.0, 180.0)), 91, 91)
 
 
-def _sector_cases(seed):
-    rng = np.random.default_rng(seed)
-    feasible, infeasible = [], []
-    while len(feasible) < N_SECTOR_CASES:
-        p = _random_pair(rng, REGIMES[len(feasible) % len(REGIMES)])
+
+def _draw_cases(rng, n, make_case, feasible):
+    """Random dangerous cases sorted by a coarse feasibility test: n feasible, up to N_INFEASIBLE not."""
+    feasible_cases, infeasible_cases = [], []
+    while len(feasible_cases) < n:
+        p = _random_pair(rng, REGIMES[len(feasible_cases) % len(REGIMES)])
         if not _dangerous(p):
             continue
-        case = SectorCase(p, _random_sectors(rng, p.course1_deg), _random_sectors(rng, p.course2_deg))
-        if _sector_feasible_coarse(case):
-            feasible.append(case)
-        elif len(infeasible) < N_INFEASIBLE:
-            infeasible.append(case)
+        case = make_case(p)
+        if feasible(case):
+            feasible_cases.append(case)
+        elif len(infeasible_cases) < N_INFEASIBLE:
+            infeasible_cases.append(case)
+    return feasible_cases, infeasible_cases
+
+def _sector_cases(seed):
+    rng = np.random.default_rng(seed)
+    feasible, infeasible = _draw_cases(rng, N_SECTOR_CASES, lambda p: SectorCase(p, _random_sectors(rng, p.course1_deg), _random_sectors(rng, p.course2_deg)), _sector_feasible_coarse)
     # Hazards leaving each UAV only a sliver around its (dangerous) course: nothing is allowed and safe.
     while len(infeasible) < N_INFEASIBLE:
         p = _random_pair(rng, REGIMES[len(infeasible) % len(REGIMES)])
@@ -385,16 +391,7 @@ def _min_speed(rng, v):
 
 def _speed_cases(seed):
     rng = np.random.default_rng(seed)
-    feasible, infeasible = [], []
-    while len(feasible) < N_SPEEDS:
-        p = _random_pair(rng, REGIMES[len(feasible) % len(REGIMES)])
-        if not _dangerous(p):
-            continue
-        case = SpeedCase(p, _min_speed(rng, p.speed1), _min_speed(rng, p.speed2))
-        if _speed_box_feasible(case):
-            feasible.append(case)
-        elif len(infeasible) < N_INFEASIBLE:
-            infeasible.append(case)
+    feasible, infeasible = _draw_cases(rng, N_SPEEDS, lambda p: SpeedCase(p, _min_speed(rng, p.speed1), _min_speed(rng, p.speed2)), _speed_box_feasible)
     # Parallel courses in trail (one overtakes the other): only matching the speeds helps,
     # which stops the relative motion (u = 0) and holds the distance.
     for k in range(10):
@@ -486,17 +483,11 @@ def _course_speed_feasible(case):
 
 def _course_speed_cases(seed):
     rng = np.random.default_rng(seed)
-    feasible, infeasible = [], []
-    while len(feasible) < N_COURSE_SPEED:
-        p = _random_pair(rng, REGIMES[len(feasible) % len(REGIMES)])
-        if not _dangerous(p):
-            continue
+    def make(p):
         sectors = _random_sectors(rng, p.course1_deg) if rng.random() < 0.3 else ()
-        case = CourseSpeedCase(p, 10.0 ** rng.uniform(-1.3, 0.5), sectors, _min_speed(rng, p.speed2))
-        if _course_speed_feasible(case):
-            feasible.append(case)
-        elif len(infeasible) < N_INFEASIBLE:
-            infeasible.append(case)
+        return CourseSpeedCase(p, 10.0 ** rng.uniform(-1.3, 0.5), sectors, _min_speed(rng, p.speed2))
+
+    feasible, infeasible = _draw_cases(rng, N_COURSE_SPEED, make, _course_speed_feasible)
     # In trail on the same course, UAV 2 behind and faster; speed is cheap, so the optimum is to
     # brake UAV 2 to exactly the speed of UAV 1 (u = 0, distance held).
     for _ in range(8):
