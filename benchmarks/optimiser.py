@@ -31,6 +31,20 @@ def _courses_only(pair: Pair) -> Encounter:
     return dataclasses.replace(enc, uavs=tuple(dataclasses.replace(u, can_change_speed=False) for u in enc.uavs))
 
 
+def _single_nlp_times(enc: Encounter, weights: Weights, reps: int) -> dict:
+    """Median time of one back-end solve of one passing-side choice (no analytic starts, no checks)."""
+    from deconflict_opt import optimiser
+    from deconflict_opt.backends import ipopt, sqp, sqpmethod
+
+    problem = optimiser._Problem(enc, weights, optimiser.Limits())
+    nlp, _ = optimiser.nlp_for(problem.structure)
+    lbx, ubx, _ = problem.bounds_for(np.zeros(2))
+    x0 = np.radians([8.1, 14.6])
+    p = problem.parameters((2,), float(nlp.objective(x0, problem.parameters((2,)))))
+    backends = {"ipopt": ipopt.solve, "sqp/osqp": sqp.solve, "sqpmethod": sqpmethod.solve}
+    return {name: median_time(lambda f=f: f(nlp, x0, p, lbx, ubx, 0.0), reps) for name, f in backends.items()}
+
+
 def run(quick: bool) -> list[tuple[str, str, str]]:
     warnings.simplefilter("ignore")
     rows = []
@@ -41,7 +55,7 @@ def run(quick: bool) -> list[tuple[str, str, str]]:
     w = Weights(course=1.0, speed=0.0)
     reps = 5 if quick else 30
     first = solve(enc, weights=w)
-    for method, qp in (("ipopt", None), ("sqp", "osqp"), ("sqp", "daqp")):
+    for method, qp in (("ipopt", None), ("sqp", "osqp"), ("sqp", "daqp"), ("sqpmethod", None)):
         kw = {"qp_solver": qp} if qp else {}
         cold = median_time(lambda: solve(enc, method=method, weights=w, **kw), reps)
         warm = median_time(lambda: solve(enc, method=method, weights=w, warm_start=first, **kw), reps)
@@ -54,6 +68,9 @@ def run(quick: bool) -> list[tuple[str, str, str]]:
     for n in ns:
         times = [circle.run(n, "ipopt").seconds for _ in range(1 if quick else 3)]
         rows.append((f"circle problem n = {n}, ipopt", f"median {1e3 * statistics.median(times):.0f} ms", "target <= 1 s at n = 20"))
+    single = _single_nlp_times(enc, w, reps)
+    rows.append(("one NLP solve (Fig. 7, side 2, from 1° off the optimum), build excluded",
+                 ", ".join(f"{m} {1e3 * t:.3f} ms" for m, t in single.items()), "target 0.2 ms"))
     return rows
 
 

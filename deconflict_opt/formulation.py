@@ -141,6 +141,15 @@ class InstantaneousNLP:
                          {"x": self._x, "p": self._p, "f": self._f, "g": self._g}, opts)
 
     @cached_property
+    def sqpmethod(self) -> ca.Function:
+        """CasADi's SQP with the active-set QP solver qrqp (quiet, tight tolerances)."""
+        quiet = {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False}
+        return ca.nlpsol("sqpmethod", "sqpmethod", {"x": self._x, "p": self._p, "f": self._f, "g": self._g},
+                         {"print_time": False, "qpsol": "qrqp", "qpsol_options": quiet, "print_iteration": False,
+                          "print_header": False, "print_status": False, "tol_pr": 1e-12, "tol_du": 1e-12,
+                          "max_iter": 100, "error_on_fail": False})
+
+    @cached_property
     def _ipopt_cold(self) -> ca.Function:
         return self._make_ipopt(False)
 

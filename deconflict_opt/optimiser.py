@@ -9,6 +9,7 @@ The result lists every alternative tried.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Mapping
@@ -41,7 +42,11 @@ class Method(str, Enum):
     """Numerical method of :func:`solve`."""
 
     IPOPT = "ipopt"
+    """IPOPT through CasADi."""
     SQP = "sqp"
+    """Sequential QP, QP subproblems through qpsolvers (OSQP by default)."""
+    SQPMETHOD = "sqpmethod"
+    """CasADi's SQP with its active-set QP qrqp, the fastest for a few UAVs; IPOPT where it fails."""
 
 
 def _method(method) -> Method:
@@ -226,8 +231,9 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     encounter : Encounter
         Two or more UAVs, ``d_min``; each UAV's ``can_turn`` / ``can_change_speed`` say what it may do
         (a UAV that may do neither flies its programme: it is non-cooperative).
-    method : {"ipopt", "sqp"}
-        IPOPT through CasADi, or sequential QP with QP subproblems through qpsolvers.
+    method : {"ipopt", "sqp", "sqpmethod"}
+        IPOPT through CasADi; sequential QP with QP subproblems through qpsolvers; or CasADi's
+        own SQP with an active-set QP (fastest for a few UAVs).
     weights : Weights
         Objective weights (default: course changes in rad² plus relative speed changes squared).
     limits : Limits
@@ -366,5 +372,18 @@ def _backend(method: Method, qp_solver: str):
     if method is Method.IPOPT:
         from .backends import ipopt
         return ipopt.solve
+    if method is Method.SQPMETHOD:
+        from .backends import ipopt, sqpmethod
+
+        def fast_then_robust(*args):
+            """sqpmethod first; IPOPT from the same start where it fails (its qrqp is less robust)."""
+            first = sqpmethod.solve(*args)
+            if first.status is Status.OPTIMAL:
+                return first
+            second = ipopt.solve(*args)
+            return dataclasses.replace(second, iterations=first.iterations + second.iterations,
+                                       solve_time=first.solve_time + second.solve_time,
+                                       reason=f"sqpmethod: {first.reason}; ipopt: {second.reason}")
+        return fast_then_robust
     from .backends import sqp
     return lambda *args: sqp.solve(*args, qp_solver=qp_solver)

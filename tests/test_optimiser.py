@@ -37,7 +37,7 @@ def _tie(f, pair, **kw):
     return costs[1] - costs[0] <= TIE_RTOL * costs[1]
 
 
-@pytest.mark.parametrize("method", ["ipopt", "sqp"])
+@pytest.mark.parametrize("method", ["ipopt", "sqp", "sqpmethod"])
 def test_courses_equal_the_analytic_nearest_point(method):
     for pair in PAIRS:
         ref = nearest_safe_courses(pair)
@@ -91,10 +91,12 @@ def test_ipopt_and_sqp_agree_on_three_uavs():
             continue
         if a.status is not Status.OPTIMAL:
             continue
-        b = solve(enc, method="sqp")
-        assert b.status is Status.OPTIMAL
-        assert b.objective == pytest.approx(a.objective, rel=COST_RTOL, abs=1e-12)
-        assert a.verify().ok and b.verify().ok
+        for other in ("sqp", "sqpmethod"):
+            b = solve(enc, method=other)
+            assert b.status is Status.OPTIMAL, (other, b.reason, b.alternatives)
+            assert b.objective == pytest.approx(a.objective, rel=COST_RTOL, abs=1e-12), other
+            assert b.verify().ok
+        assert a.verify().ok
         checked += 1
 
 
@@ -184,7 +186,7 @@ uav_states = st.tuples(st.floats(-5000, 5000), st.floats(-5000, 5000), st.floats
                        st.booleans(), st.booleans())
 
 
-@given(st.lists(uav_states, min_size=2, max_size=4), st.sampled_from(["ipopt", "sqp"]))
+@given(st.lists(uav_states, min_size=2, max_size=4), st.sampled_from(["ipopt", "sqp", "sqpmethod"]))
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 def test_random_encounters_never_raise_and_optimal_verifies(states, method):
     uavs = tuple(UAV(f"U{i}", x, y, k, v, IDEAL, t, s) for i, (x, y, k, v, t, s) in enumerate(states))

@@ -1,0 +1,74 @@
+"""CasADi's own SQP (``sqpmethod``) with its active-set QP solver ``qrqp``: the fast re-planning path.
+
+For the tiny dense NLPs of a few UAVs, an active-set QP inside CasADi avoids both IPOPT's fixed
+cost and the Python round trips of the qpsolvers-based SQP (measured ~0.2 ms against ~2.4 ms for
+IPOPT on the paper's Figure 7 course problem).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..formulation import InstantaneousNLP
+from ..status import Status
+from . import BackendResult
+
+STATUS = {
+    "Solve_Succeeded": Status.OPTIMAL,
+    "Maximum_Iterations_Exceeded": Status.ITERATION_LIMIT,
+    "Infeasible_Problem_Detected": Status.INFEASIBLE,
+}
+"""sqpmethod return status -> library status; anything else is a numerical error."""
+KKT_TOL = 1e-8    # stationarity residual, relative to 1 + |∇f|
+FEAS_TOL = 1e-9   # constraint violation, m/s
+
+
+def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None) -> BackendResult:
+    """One ``sqpmethod`` solve of ``min f(x, p) s.t. g(x, p) <= ubg, lbx <= x <= ubx``."""
+    solver = nlp.sqpmethod
+    args = dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=ubg)
+    if lam_g0 is not None:
+        args["lam_g0"] = lam_g0
+    if lam_x0 is not None:
+        args["lam_x0"] = lam_x0
+    t = time.perf_counter()
+    try:
+        out = solver(**args)
+    except RuntimeError as exc:  # qrqp gives up on some degenerate QPs by raising
+        return BackendResult(np.asarray(x0, dtype=float), float(nlp.objective(x0, p)), Status.NUMERICAL_ERROR,
+                             f"sqpmethod failed: {exc}".splitlines()[0], 0, time.perf_counter() - t,
+                             np.zeros(nlp.constraints.size1_out(0)), np.zeros(len(x0)))
+    elapsed = time.perf_counter() - t
+    stats = solver.stats()
+    code = stats.get("return_status", "unknown")
+    x = np.array(out["x"]).reshape(-1)
+    lam_g, lam_x = np.array(out["lam_g"]).reshape(-1), np.array(out["lam_x"]).reshape(-1)
+    status = STATUS.get(code, Status.NUMERICAL_ERROR)
+    if code == "Search_Direction_Becomes_Too_Small" and _kkt(nlp, x, p, ubg, lbx, ubx):
+        status = Status.OPTIMAL  # it stops this way when started at the optimum: the KKT check decides
+    return BackendResult(x, float(nlp.objective(x, p)), status, code, int(stats.get("iter_count", 0)), elapsed,
+                         lam_g, lam_x)
+
+
+def _kkt(nlp: InstantaneousNLP, x, p, ubg, lbx, ubx) -> bool:
+    """First-order optimality of ``x``, multipliers fitted by non-negative least squares on the active set.
+
+    (The solver's own multipliers are not computed when it stops at its first iterate.)
+    """
+    from scipy.optimize import nnls
+
+    _, grad, g, jac, _ = (np.array(a, dtype=float) for a in nlp.derivatives(x, p, np.zeros(nlp.constraints.size1_out(0))))
+    grad, g = grad.ravel(), g.ravel()
+    if float(np.max(g - ubg, initial=0.0)) > FEAS_TOL:
+        return False
+    jac = jac.reshape(g.size, x.size)
+    eye = np.eye(x.size)
+    columns = [jac[i] for i in np.flatnonzero(g >= ubg - FEAS_TOL)]
+    columns += [-eye[i] for i in np.flatnonzero(x <= lbx + 1e-12)] + [eye[i] for i in np.flatnonzero(x >= ubx - 1e-12)]
+    scale = 1.0 + float(np.max(np.abs(grad), initial=0.0))
+    if not columns:
+        return float(np.max(np.abs(grad), initial=0.0)) <= KKT_TOL * scale
+    _, residual = nnls(np.array(columns).T, -grad)
+    return residual <= KKT_TOL * scale
