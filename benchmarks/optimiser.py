@@ -20,6 +20,7 @@ import numpy as np
 from benchmarks.analytic import median_time
 from deconflict_opt import KNOT, NMI, Encounter, Pair, Vehicle, Weights, solve
 from deconflict_opt.formulation import InstantaneousNLP, Structure
+from deconflict_opt.analytic.nearest import _course_stationary_points as memo
 from validation import circle
 
 RESULTS = Path(__file__).with_name("results") / "optimiser.txt"
@@ -57,8 +58,10 @@ def run(quick: bool) -> list[tuple[str, str, str]]:
     first = solve(enc, weights=w)
     for method, qp in (("ipopt", None), ("sqp", "osqp"), ("sqp", "daqp"), ("sqpmethod", None)):
         kw = {"qp_solver": qp} if qp else {}
-        cold = median_time(lambda: solve(enc, method=method, weights=w, **kw), reps)
-        warm = median_time(lambda: solve(enc, method=method, weights=w, warm_start=first, **kw), reps)
+        # the analytic starts are memoised per pair: clear them, as a new encounter would
+        cold = median_time(lambda: (memo.cache_clear(), solve(enc, method=method, weights=w, **kw)), reps)
+        warm = median_time(lambda: (memo.cache_clear(), solve(enc, method=method, weights=w, warm_start=first, **kw)),
+                           reps)
         r = solve(enc, method=method, weights=w, **kw)
         label = method + (f"/{qp}" if qp else "")
         rows.append((f"Fig. 7 instantaneous course solve, {label} (both sides, analytic starts)",

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -302,6 +303,23 @@ def _unchanged(cls, pair: Pair, status: Status, reason: str, **motion):
 # ------------------------------------------------------------------ courses
 
 
+@lru_cache(maxsize=256)
+def _course_stationary_points(pair: Pair) -> tuple[np.ndarray, np.ndarray]:
+    """All local nearest points on both boundaries (K1, K2 in rad), for one pair.
+
+    Memoised: they do not depend on hazards or on the side asked for, and the optimiser asks for
+    both sides of the same pair in a row. Read-only arrays.
+    """
+    cone = CollisionCone.of(pair)
+    col = lambda x: np.array([[x]])  # noqa: E731 - one encounter as an (n=1, 1) array
+    k1, k2, _ = _course_boundary_points(col(math.radians(pair.course1_deg)), col(pair.speed1),
+                                        col(math.radians(pair.course2_deg)), col(pair.speed2),
+                                        col(cone.gamma(1)), col(cone.gamma(2)), SCALAR_STARTS, None)
+    for a in (k1, k2):
+        a.flags.writeable = False
+    return k1, k2
+
+
 def nearest_safe_courses(pair: Pair, forbidden1_deg=(), forbidden2_deg=(), side: int | None = None
                          ) -> SafeCourses:
     """Nearest safe pair of evasion courses (speeds unchanged, turns instantaneous).
@@ -342,11 +360,8 @@ def nearest_safe_courses(pair: Pair, forbidden1_deg=(), forbidden2_deg=(), side:
     cone = CollisionCone.of(pair)
     k10, k20 = math.radians(pair.course1_deg), math.radians(pair.course2_deg)
     v1, v2 = pair.speed1, pair.speed2
-    col = lambda x: np.array([[x]])  # noqa: E731 - one encounter as an (n=1, 1) array
-    k1, k2, _ = _course_boundary_points(col(k10), col(v1), col(k20), col(v2), col(cone.gamma(1)),
-                                        col(cone.gamma(2)), SCALAR_STARTS, None)
     cand = _Candidates()
-    cand.add(k1, k2)
+    cand.add(*_course_stationary_points(pair))
     for edge in map(math.radians, arc_endpoints(forbidden1_deg)):
         cand.add(edge, k20, "course1 sector edge")
         cand.add(edge, [math.radians(e) for e in arc_endpoints(forbidden2_deg)], "course1 and course2 sector edges")
