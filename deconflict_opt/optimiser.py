@@ -17,11 +17,11 @@ from enum import Enum
 
 import numpy as np
 
-from .analytic import (closest_approach, disturbance_matrix, nearest_safe_course_speed, nearest_safe_courses,
+from .analytic import (course_bands, disturbance_matrix, nearest_safe_course_speed, nearest_safe_courses,
                        nearest_safe_speeds)
 from .analytic.cone import CollisionCone
 from .analytic.cpa import below_separation, pairwise_closest_approach
-from .angles import FULL_CIRCLE, arcs_complement, arcs_intersection, wrap_pi, wrap_pm180_deg
+from .angles import FULL_CIRCLE, arcs_complement, arcs_contain, arcs_intersection, wrap_pi, wrap_pm180_deg
 from .encounter import Encounter
 from .errors import InvalidInputError, InvalidTypeError
 from .formulation import Parameters, Structure, nlp_for
@@ -32,6 +32,8 @@ from .status import Status
 
 RELATIVE_SPEED_FLOOR = 0.01
 """m/s: relative speed changes are taken relative to at least this (a hovering UAV has no scale)."""
+MAX_PAIR_STARTS = 6
+"""Dangerous pairs (worst first) whose analytic nearest points seed the enumeration."""
 STOP_TOL = 1e-9
 """Courses (rad) and relative speeds this close are the same motion (see ``_Problem.snapped``)."""
 OBJECTIVE_FLOOR = 1e-12
@@ -140,13 +142,18 @@ class _Problem:
         return tuple(sides)
 
     def snapped(self, theta, speed):
-        """Courses (rad) and speeds with near-identical motions made identical.
+        """Courses (rad) and speeds with near-identical motions made identical, and limits exact.
 
-        A pair whose optimum is zero relative velocity (equal speeds, courses matched) is safe only
+        A speed within rounding of its bound is put on it and a course change within rounding of
+        zero is zero. A pair whose optimum is zero relative velocity (equal speeds, courses matched) is safe only
         exactly there; an ulp apart, its relative course is anything. Copying one UAV's motion to
         the other restores the exact point the solver converged to.
         """
-        k, v = self.course0 + theta, np.array(speed, dtype=float)
+        theta = np.where(np.abs(theta) <= STOP_TOL * 1e-3, 0.0, theta)  # "no turn" exactly
+        v = np.array(speed, dtype=float)
+        for bound in (self.speed_lo, self.speed_hi):  # a stop (V = 0) must be exact for the CPA check
+            v = np.where(np.abs(v - bound) <= STOP_TOL * np.maximum(1.0, bound), bound, v)
+        k = self.course0 + theta
         for a, b in self.structure.pairs:
             if abs(wrap_pi(k[a] - k[b])) <= STOP_TOL and abs(v[a] - v[b]) <= STOP_TOL * (v[a] + v[b]):
                 k[b], v[b] = k[a], v[a]
@@ -160,36 +167,68 @@ class _Problem:
         return d, t
 
 
-def _analytic_starts(problem: _Problem):
-    """Motions from the analytic method: both sides of the worst pair, each UAV pair-wise ordered."""
+def _pair_starts(problem: _Problem, a: int, b: int):
+    """The analytic nearest points of one pair (both passing sides), other UAVs holding."""
     enc = problem.encounter
-    dm = disturbance_matrix(enc)
+    pair = enc.pair(a, b)
+    ua, ub = enc.uavs[a], enc.uavs[b]
+    fa, fb = enc.forbidden_courses(a), enc.forbidden_courses(b)
+    label = f"{ua.name}-{ub.name}"
+    q = problem.structure.pairs.index((a, b) if a < b else (b, a))
+    produced = False
+    for side in (1, 2):
+        theta, speed = np.zeros(len(enc.uavs)), problem.speed0.copy()
+        if ua.can_turn and ub.can_turn:
+            r = nearest_safe_courses(pair, fa, fb, side=side)
+            theta[a] = math.radians(wrap_pm180_deg(r.course1_deg - pair.course1_deg))
+            theta[b] = math.radians(wrap_pm180_deg(r.course2_deg - pair.course2_deg))
+        elif ua.can_turn and ub.can_change_speed:
+            r = nearest_safe_course_speed(pair, max(pair.speed2, 1e-3) / 30.0, fa, side=side)
+            theta[a], speed[b] = math.radians(wrap_pm180_deg(r.course1_deg - pair.course1_deg)), r.speed2
+        elif ub.can_turn and ua.can_change_speed:
+            r = nearest_safe_course_speed(pair.swapped(), max(pair.speed1, 1e-3) / 30.0, fb, side=side)
+            theta[b], speed[a] = math.radians(wrap_pm180_deg(r.course1_deg - pair.course2_deg)), r.speed2
+        elif ua.can_change_speed or ub.can_change_speed:
+            r = nearest_safe_speeds(pair, problem.speed_lo[a] if ua.can_change_speed else pair.speed1,
+                                    problem.speed_lo[b] if ub.can_change_speed else pair.speed2, side=side)
+            speed[a], speed[b] = r.speed1, r.speed2
+        else:
+            continue
+        if r.status is Status.OPTIMAL:
+            produced = True
+            yield f"analytic side {side} of {label}", theta, speed, {q: side}, False
+    for i, uav in ((a, ua), (b, ub)) if not produced else ():  # one UAV alone: its band edges
+        if uav.can_turn:
+            own = course_bands(pair, 1 if i == a else 2)
+            for lo, hi in own:
+                if arcs_contain(((lo, hi),), uav.course_deg):
+                    for edge in (lo, hi):
+                        theta = np.zeros(len(enc.uavs))
+                        theta[i] = math.radians(wrap_pm180_deg(edge - uav.course_deg))
+                        # two edges of one band can lie on the same boundary: distinct local optima
+                        yield f"course band edge of {uav.name} ({label})", theta, problem.speed0.copy(), {}, True
+
+
+def _analytic_starts(problem: _Problem):
+    """Motions from the analytic method, for every dangerous pair (worst first, at most MAX_PAIR_STARTS),
+    and the uniform turns of all UAVs to either side (a roundabout, for symmetric encounters)."""
     starts = []
-    for a_name, b_name, _, _ in dm.conflicts()[:1]:
-        a, b = enc.index(a_name), enc.index(b_name)
-        pair = enc.pair(a, b)
-        ua, ub = enc.uavs[a], enc.uavs[b]
-        for side in (1, 2):
-            theta, speed = np.zeros(len(enc.uavs)), problem.speed0.copy()
-            fa, fb = enc.forbidden_courses(a), enc.forbidden_courses(b)
-            if ua.can_turn and ub.can_turn:
-                r = nearest_safe_courses(pair, fa, fb, side=side)
-                theta[a], theta[b] = (math.radians(wrap_pm180_deg(r.course1_deg - pair.course1_deg)),
-                                      math.radians(wrap_pm180_deg(r.course2_deg - pair.course2_deg)))
-            elif ua.can_turn and ub.can_change_speed:
-                r = nearest_safe_course_speed(pair, max(pair.speed2, 1e-3) / 30.0, fa, side=side)
-                theta[a], speed[b] = math.radians(wrap_pm180_deg(r.course1_deg - pair.course1_deg)), r.speed2
-            elif ub.can_turn and ua.can_change_speed:
-                r = nearest_safe_course_speed(pair.swapped(), max(pair.speed1, 1e-3) / 30.0, fb, side=side)
-                theta[b], speed[a] = math.radians(wrap_pm180_deg(r.course1_deg - pair.course2_deg)), r.speed2
-            elif ua.can_change_speed or ub.can_change_speed:
-                r = nearest_safe_speeds(pair, side=side)
-                speed[a], speed[b] = r.speed1, r.speed2
-            else:
-                continue
-            if r.status is Status.OPTIMAL:
-                starts.append((f"analytic side {side} of {a_name}-{b_name}", theta, speed))
+    conflicts = disturbance_matrix(problem.encounter).conflicts()
+    for a_name, b_name, _, _ in conflicts[:MAX_PAIR_STARTS]:
+        starts += _pair_starts(problem, problem.encounter.index(a_name), problem.encounter.index(b_name))
+    turns = [abs(t[i]) for _, t, *_ in starts for i in range(len(t)) if t[i] != 0.0]
+    if turns and sum(problem.structure.turn) > 2:
+        step = float(np.median(turns))
+        for sign, side in ((1.0, "right"), (-1.0, "left")):
+            theta = np.where(problem.structure.turn, sign * step, 0.0)
+            starts.append((f"all turn {side} {math.degrees(step):.3g}°", theta, problem.speed0.copy(), {}, False))
     return starts
+
+
+def _worst_pair_index(problem: _Problem) -> int:
+    """Index (in the structure's pair order) of the pair with the smallest closest approach now."""
+    d, _ = problem.separations(problem.course0, problem.speed0)
+    return int(np.argmin([d[a, b] for a, b in problem.structure.pairs]))
 
 
 def _guess_start(problem: _Problem, guess) -> tuple[str, np.ndarray, np.ndarray]:
@@ -203,7 +242,7 @@ def _guess_start(problem: _Problem, guess) -> tuple[str, np.ndarray, np.ndarray]
         i = problem.encounter.index(name)
         theta[i] = wrap_pi(math.radians(course_deg) - problem.course0[i])
         speed[i] = float(v)
-    return "warm start", theta, speed
+    return "warm start", theta, speed, {}, True
 
 
 def _resolution(problem, status, reason, k, speed, objective, stats, alternatives, warm=None) -> Resolution:
@@ -281,39 +320,69 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     nlp, built = nlp_for(problem.structure)
     build_time = time.perf_counter() - t_build
     starts = _analytic_starts(problem) + ([_guess_start(problem, warm_start)] if warm_start is not None else [])
-    starts.append(("programme", zero, speed0.copy()))
+    starts.append(("programme", zero, speed0.copy(), {}, False))
     backend = _backend(method, qp_solver)
-    tried, seen, best, iterations, solve_time, boxes = [], set(), None, 0, 0.0, []
-    for label, theta, speed in starts:
-        sides = problem.sides_at(theta, speed)
+    warm = (warm_start.warm if isinstance(warm_start, Resolution)
+            and warm_start.warm.get("structure") == problem.structure else {})
+    tried, seen, answers, boxes = [], set(), [], []
+    counters = {"iterations": 0, "time": 0.0}
+
+    def attempt(label, theta, speed, forced, distinct):
+        """Solve one discrete choice (passing sides, course windows) from one start.
+
+        Each pair passes on the side its start is beyond, except pairs whose side the start was
+        made for (``forced``: pair index -> side). A choice already solved is skipped unless the
+        start is ``distinct`` (a different local optimum of the same choice).
+        """
+        sides = tuple(forced.get(q, side) for q, side in enumerate(problem.sides_at(theta, speed)))
         lbx, ubx, windows = problem.bounds_for(theta)
-        if (sides, windows) in seen:
-            continue
-        seen.add((sides, windows))
+        key = (sides, windows) + ((tuple(np.round(theta, 9)), tuple(np.round(speed, 9))) if distinct else ())
+        if key in seen:
+            return
+        seen.add(key)
         x0 = np.clip(nlp.decision(theta, speed), lbx, ubx)
         boxes.append((x0, lbx, ubx))
-        warm = warm_start.warm if isinstance(warm_start, Resolution) and warm_start.warm.get("sides") == sides else {}
         f0 = float(nlp.objective(x0, problem.parameters(sides)))
         p = problem.parameters(sides, f0 if f0 > OBJECTIVE_FLOOR else 1.0)
-        res = backend(nlp, x0, p, lbx, ubx, 0.0, warm.get("lam_g"), warm.get("lam_x"))
-        iterations += res.iterations
-        solve_time += res.solve_time
+        mult = warm if warm.get("sides") == sides else {}
+        res = backend(nlp, x0, p, lbx, ubx, 0.0, mult.get("lam_g"), mult.get("lam_x"))
+        counters["iterations"] += res.iterations
+        counters["time"] += res.solve_time
         # bounds are exact: a solver's answer an ulp outside (IPOPT's -1e-17 for a full stop) is rounding
-        k, sp = problem.snapped(*nlp.unpack(np.clip(res.x, lbx, ubx), speed0))
+        x = np.clip(res.x, lbx, ubx)
+        boxes.append((x, lbx, ubx))
+        k, sp = problem.snapped(*nlp.unpack(x, speed0))
         status = res.status
         if status is Status.OPTIMAL and below_separation(problem.separations(k, sp)[0], encounter.d_min).any():
             status = Status.NUMERICAL_ERROR  # the solver's word is not the evidence
         tried.append(Alternative(label, sides, res.objective, status))
-        if status is Status.OPTIMAL and (best is None or res.objective < best[0]):
-            best = (res.objective, k, sp, res, sides)
+        if status is Status.OPTIMAL:
+            answers.append((res.objective, k, sp, res, sides))
+
+    for start in starts:
+        attempt(*start)
+    worst = _worst_pair_index(problem)
+    for side in (1, 2):  # both passing sides of the worst pair, whatever the starts gave
+        if not any(alt.sides[worst] == side for alt in tried):
+            label, theta, speed, forced, _ = starts[0]
+            attempt(f"{label}, worst pair forced to side {side}", theta, speed, {**forced, worst: side}, False)
+    if not answers:  # the recovery search may still find a separated motion: solve from it
+        k, sp, reason = _recovery(problem, nlp, boxes)
+        if not below_separation(problem.separations(k, sp)[0], encounter.d_min).any():
+            attempt("recovery", wrap_pi(k - course0), sp, {}, True)
+    best = min(answers, key=lambda a: a[0]) if answers else None
+    iterations, solve_time = counters["iterations"], counters["time"]
     stats = SolverStats(method.value, iterations, build_time if built else 0.0, solve_time, len(tried))
     if best is None:
-        k, sp, reason = _recovery(problem, nlp, boxes)
-        return _resolution(problem, Status.INFEASIBLE, reason, k, sp, float(nlp.objective(
-            nlp.decision(k - course0, sp), problem.parameters(tried[0].sides))), stats, tried)
+        status = Status.NUMERICAL_ERROR if not below_separation(problem.separations(k, sp)[0],
+                                                                 encounter.d_min).any() else Status.INFEASIBLE
+        if status is Status.NUMERICAL_ERROR:
+            reason = "a separated manoeuvre exists (returned) but no NLP solve converged from it"
+        return _resolution(problem, status, reason, k, sp, float(nlp.objective(
+            nlp.decision(wrap_pi(k - course0), sp), problem.parameters(tried[0].sides))), stats, tried)
     objective, k, sp, res, sides = best
     return _resolution(problem, Status.OPTIMAL, "", k, sp, objective, stats, tried,
-                       {"sides": sides, "lam_g": res.lam_g, "lam_x": res.lam_x})
+                       {"sides": sides, "lam_g": res.lam_g, "lam_x": res.lam_x, "structure": problem.structure})
 
 
 def _recovery(problem: _Problem, nlp, boxes) -> tuple[np.ndarray, np.ndarray, str]:

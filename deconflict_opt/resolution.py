@@ -198,6 +198,11 @@ class Resolution:
                 seps.append(PairSeparation(names[a], names[b], float(best_d), float(best_t)))
         violations = [f"{s.first}-{s.second}: separation {s.distance:.6g} m < d_min {d_min:.6g} m"
                       for s in seps if s.distance < d_min * (1.0 - VERIFY_RTOL)]
+        for m, u in zip(self.manoeuvres, self.encounter.uavs):
+            if m.course_change_deg != 0.0 and not u.can_turn:
+                violations.append(f"{m.uav}: turns by {m.course_change_deg:.6g}° but may not turn")
+            if m.speed != u.speed and not u.can_change_speed:
+                violations.append(f"{m.uav}: speed {m.speed:.6g} m/s but may not change speed")
         for m, (lo, hi) in zip(self.manoeuvres, self.speed_bounds):
             if not lo * (1 - 1e-12) <= m.speed <= hi * (1 + 1e-12):
                 violations.append(f"{m.uav}: speed {m.speed:.6g} m/s outside [{lo:.6g}, {hi:.6g}]")

@@ -194,3 +194,45 @@ def test_random_encounters_never_raise_and_optimal_verifies(states, method):
     assert isinstance(r.status, Status)
     if r.status is Status.OPTIMAL:
         assert r.verify().ok, r.verify().violations
+
+
+# ------------------------------------------------------------------ regressions found in review
+
+
+def test_one_cooperative_uav_against_a_frozen_one_tries_both_sides():
+    pair = Pair(159.38, 3196.2, 256.48, 22.59, 312.79, 36.38, 1000.0)
+    r = solve(_encounter(pair, turn=(True, False), speed=(False, False)), weights=Weights(speed=0.0))
+    assert r.status is Status.OPTIMAL and r.verify().ok
+    assert r.manoeuvre("UAV1").course_change_deg == pytest.approx(51.13, abs=0.02)  # brute force: +51.14°
+
+
+@pytest.mark.parametrize("n", [6, 8, 12])
+def test_symmetric_circle_without_warm_start_finds_the_roundabout(n):
+    uavs = tuple(UAV(f"A{i}", 5000 * math.sin(2 * math.pi * i / n), 5000 * math.cos(2 * math.pi * i / n),
+                     math.degrees(2 * math.pi * i / n) + 180, 20.0, IDEAL, can_change_speed=False) for i in range(n))
+    r = solve(Encounter(uavs, 500.0), weights=Weights(speed=0.0))
+    theta = math.asin(500 / (2 * 5000 * math.sin(math.pi / n)))
+    assert r.status is Status.OPTIMAL and r.verify().ok
+    assert r.objective <= n * theta ** 2 * (1 + 1e-8)
+
+
+def test_a_full_stop_is_kept_exactly():
+    head_on = Encounter((UAV("A", 0, 0, 0, 20, IDEAL, can_turn=False), UAV("B", 0, 5000, 180, 20, IDEAL, can_turn=False)),
+                        500.0)
+    r = solve(head_on)
+    assert r.status is Status.OPTIMAL and [m.speed for m in r.manoeuvres] == [0.0, 0.0]
+    assert r.verify().ok and r.separations[0].distance == pytest.approx(5000.0)
+
+
+def test_warm_start_from_another_structure_is_accepted():
+    pair = PAIRS[0]
+    first = solve(_encounter(pair))
+    r = solve(_encounter(pair, speed=(False, False)), warm_start=first)
+    assert r.status is Status.OPTIMAL and r.verify().ok
+
+
+def test_verify_flags_a_uav_that_may_not_manoeuvre():
+    r = solve(_encounter(PAIRS[1], speed=(False, False)), weights=Weights(speed=0.0))
+    frozen = dataclasses.replace(r.encounter, uavs=tuple(dataclasses.replace(u, can_turn=False)
+                                                          for u in r.encounter.uavs))
+    assert not dataclasses.replace(r, encounter=frozen).verify().ok
