@@ -147,7 +147,7 @@ class InstantaneousNLP:
         return ca.nlpsol("sqpmethod", "sqpmethod", {"x": self._x, "p": self._p, "f": self._f, "g": self._g},
                          {"print_time": False, "qpsol": "qrqp", "qpsol_options": quiet, "print_iteration": False,
                           "print_header": False, "print_status": False, "tol_pr": 1e-12, "tol_du": 1e-12,
-                          "max_iter": 100, "error_on_fail": False})
+                          "max_iter": 30, "error_on_fail": False})
 
     @cached_property
     def _ipopt_cold(self) -> ca.Function:

@@ -32,7 +32,10 @@ from .status import Status
 
 RELATIVE_SPEED_FLOOR = 0.01
 """m/s: relative speed changes are taken relative to at least this (a hovering UAV has no scale)."""
-MAX_PAIR_STARTS = 6
+SQPMETHOD_MAX_VARS = 8
+"""Beyond this many decision variables method="sqpmethod" hands over to IPOPT (circle problem: qrqp
+took 0.4 s at n = 5 and over a minute at n = 20, IPOPT 0.8 s)."""
+MAX_PAIR_STARTS = 2
 """Dangerous pairs (worst first) whose analytic nearest points seed the enumeration."""
 STOP_TOL = 1e-9
 """Courses (rad) and relative speeds this close are the same motion (see ``_Problem.snapped``)."""
@@ -48,7 +51,8 @@ class Method(str, Enum):
     SQP = "sqp"
     """Sequential QP, QP subproblems through qpsolvers (OSQP by default)."""
     SQPMETHOD = "sqpmethod"
-    """CasADi's SQP with its active-set QP qrqp, the fastest for a few UAVs; IPOPT where it fails."""
+    """CasADi's SQP with its active-set QP qrqp, the fastest for a few UAVs; IPOPT where it fails
+    or the problem is larger (:data:`SQPMETHOD_MAX_VARS`)."""
 
 
 def _method(method) -> Method:
@@ -445,7 +449,10 @@ def _backend(method: Method, qp_solver: str):
         from .backends import ipopt, sqpmethod
 
         def fast_then_robust(*args):
-            """sqpmethod first; IPOPT from the same start where it fails (its qrqp is less robust)."""
+            """sqpmethod first; IPOPT from the same start where it fails (its qrqp is less robust),
+            and straight away for larger problems, where its dense QPs lose to IPOPT."""
+            if args[1].size > SQPMETHOD_MAX_VARS:
+                return ipopt.solve(*args)
             first = sqpmethod.solve(*args)
             if first.status is Status.OPTIMAL:
                 return first
