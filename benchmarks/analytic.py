@@ -97,7 +97,7 @@ def run(quick: bool) -> list[tuple[str, str, str]]:
     rows.append((f"all-pairs closest approach, N = {N} UAVs ({pairs:.3g} pairs), buffers reused",
                  f"{pairs / t_mat:.3g} pairs/s (median {1e3 * t_mat:.0f} ms)",
                  f"{t_naive / t_mat:.2f}x the full-temporaries detector ({pairs / t_naive:.3g} pairs/s)"))
-    rows.append((f"  same, fresh matrices each call", f"{pairs / t_fresh:.3g} pairs/s (median {1e3 * t_fresh:.0f} ms)",
+    rows.append(("  same, fresh matrices each call", f"{pairs / t_fresh:.3g} pairs/s (median {1e3 * t_fresh:.0f} ms)",
                  "first touch of 2 x 72 MB"))
 
     enc = Encounter(tuple(UAV(f"U{i}", float(x[i]), float(y[i]), math.degrees(math.atan2(vx[i], vy[i])),

@@ -59,9 +59,12 @@ def run(quick: bool) -> list[tuple[str, str, str]]:
     for method, qp in (("ipopt", None), ("sqp", "osqp"), ("sqp", "daqp"), ("sqpmethod", None)):
         kw = {"qp_solver": qp} if qp else {}
         # the analytic starts are memoised per pair: clear them, as a new encounter would
-        cold = median_time(lambda: (memo.cache_clear(), solve(enc, method=method, weights=w, **kw)), reps)
-        warm = median_time(lambda: (memo.cache_clear(), solve(enc, method=method, weights=w, warm_start=first, **kw)),
-                           reps)
+        def fresh(method=method, kw=kw, **extra):
+            memo.cache_clear()
+            return solve(enc, method=method, weights=w, **kw, **extra)
+
+        cold = median_time(fresh, reps)
+        warm = median_time(lambda: fresh(warm_start=first), reps)
         r = solve(enc, method=method, weights=w, **kw)
         label = method + (f"/{qp}" if qp else "")
         rows.append((f"Fig. 7 instantaneous course solve, {label} (both sides, analytic starts)",

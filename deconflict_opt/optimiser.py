@@ -412,7 +412,7 @@ def _recovery(problem: _Problem, nlp, boxes) -> tuple[np.ndarray, np.ndarray, st
     for x0, lbx, ubx in boxes:
         x = x0
         if x.size:
-            r = minimize(lambda z: -smallest(z, lbx, ubx), x0, method="Powell", bounds=list(zip(lbx, ubx)),
+            r = minimize(lambda z, lo=lbx, hi=ubx: -smallest(z, lo, hi), x0, method="Powell", bounds=list(zip(lbx, ubx)),
                          options={"xtol": 1e-8, "ftol": 1e-12, "maxfev": 400 * x.size})
             x = np.clip(r.x, lbx, ubx)
         value = smallest(x, lbx, ubx)

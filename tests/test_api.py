@@ -4,8 +4,10 @@ import doctest
 import importlib
 import inspect
 import pkgutil
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -43,3 +45,11 @@ def test_import_is_light_and_analytic_needs_numpy_only():
 def test_unknown_attribute():
     with pytest.raises(AttributeError):
         deconflict_opt.does_not_exist  # noqa: B018
+
+
+def test_lint_finds_no_real_errors():
+    root = Path(__file__).resolve().parents[1]
+    ruff = shutil.which("ruff") or str(Path(sys.executable).with_name("ruff"))
+    out = subprocess.run([ruff, "check", "deconflict_opt", "validation", "benchmarks", "tests"], cwd=root,
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stdout + out.stderr

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..encounter import Pair
 from ..angles import wrap_pm180_deg
-from .cone import SIDES, SIGN, CollisionCone
+from .cone import SIDES, CollisionCone
 from .nearest import MARGIN_RTOL, _course_curve
 
 
