@@ -19,7 +19,7 @@ import numpy as np
 
 from .analytic import (course_bands, disturbance_matrix, nearest_safe_course_speed, nearest_safe_courses,
                        nearest_safe_speeds)
-from .analytic.cone import CollisionCone
+from .analytic.cone import SAME_MOTION_TOL, CollisionCone, same_motion
 from .analytic.cpa import below_separation, pairwise_closest_approach
 from .angles import FULL_CIRCLE, arcs_complement, arcs_contain, arcs_intersection, wrap_pi, wrap_pm180_deg
 from .encounter import Encounter
@@ -37,8 +37,8 @@ SQPMETHOD_MAX_VARS = 8
 took 0.4 s at n = 5 and over a minute at n = 20, IPOPT 0.8 s)."""
 MAX_PAIR_STARTS = 2
 """Dangerous pairs (worst first) whose analytic nearest points seed the enumeration."""
-STOP_TOL = 1e-9
-"""Courses (rad) and relative speeds this close are the same motion (see ``_Problem.snapped``)."""
+STOP_TOL = SAME_MOTION_TOL
+"""Speeds within this (relative) of a bound sit on it; course changes within a thousandth of it are zero."""
 OBJECTIVE_FLOOR = 1e-12
 """Below this the start's objective is not used to scale the NLP (the programme itself, f = 0)."""
 
@@ -159,7 +159,7 @@ class _Problem:
             v = np.where(np.abs(v - bound) <= STOP_TOL * np.maximum(1.0, bound), bound, v)
         k = self.course0 + theta
         for a, b in self.structure.pairs:
-            if abs(wrap_pi(k[a] - k[b])) <= STOP_TOL and abs(v[a] - v[b]) <= STOP_TOL * (v[a] + v[b]):
+            if same_motion(k[a], v[a], k[b], v[b]):
                 k[b], v[b] = k[a], v[a]
         return k, v
 

@@ -28,6 +28,8 @@ import numpy as np
 from ..encounter import Pair
 from ..errors import InvalidInputError
 
+SAME_MOTION_TOL = 1e-9
+"""Courses (rad) and speeds (relative) this close are the same motion: see :func:`same_motion`."""
 SIDES = (1, 2)
 """Boundary labels, as the paper's superscripts: side 1 is ``K_ot = α - β``, side 2 ``K_ot = α + β``."""
 SIGN = {1: 1.0, 2: -1.0}
@@ -61,3 +63,14 @@ class CollisionCone:
     def dangerous(self, k1, v1, k2, v2):
         """Strictly inside the cone: ``D_min < d_min`` while approaching."""
         return (self.margin(1, k1, v1, k2, v2) > 0.0) & (self.margin(2, k1, v1, k2, v2) > 0.0)
+
+
+def same_motion(k1, v1, k2, v2):
+    """Whether two motions (courses in rad, speeds) coincide to rounding.
+
+    At zero relative velocity a pair is safe only *exactly*: an ulp apart its relative course is
+    anything. Optima found there must be returned as exactly equal motions; this says when.
+    """
+    d = np.subtract(k1, k2)
+    d = d - 2.0 * np.pi * np.rint(d / (2.0 * np.pi))
+    return (np.abs(d) <= SAME_MOTION_TOL) & (np.abs(np.subtract(v1, v2)) <= SAME_MOTION_TOL * np.add(v1, v2))

@@ -34,7 +34,7 @@ from ..angles import (ArcSet, arc_endpoints, arcs_complement, arcs_contain, norm
 from ..encounter import Pair
 from ..errors import InvalidInputError
 from ..status import Status
-from .cone import SIDES, SIGN, CollisionCone
+from .cone import SIDES, SIGN, CollisionCone, same_motion
 from .cpa import below_separation, closest_approach, closest_approach_many
 
 DEG = 180.0 / math.pi
@@ -48,8 +48,6 @@ NEWTON_ITERATIONS, NEWTON_MAX_STEP, NEWTON_TOL = 40, 0.25, 1e-13
 """Newton polish: iteration cap, step limit (rad), and the step (rad) below which a track has converged."""
 MARGIN_RTOL = 1e-9
 """A candidate counts as safe when its cone margin is below this times ``V1 + V2`` (rounding on the boundary)."""
-STOP_TOL = 1e-9
-"""Courses (rad) and speeds (relative) this close count as the same motion (see :func:`_stopped`)."""
 LIMIT_TOL = 1e-9
 """Tolerance (deg, m/s) for a candidate sitting on a course-sector edge or a speed limit."""
 
@@ -276,12 +274,6 @@ def _side_of(cone: CollisionCone, k1, v1, k2, v2, tol: float) -> int | None:
     return on[0] if len(on) == 1 else None
 
 
-def _stopped(k1, v1, k2, v2):
-    """The motions coincide to rounding: the optimum is the zero-relative-velocity point, which must
-    be returned *exactly* (an error of 1e-15 rad there turns the relative course anywhere)."""
-    return (np.abs(_wrap(np.subtract(k1, k2))) <= STOP_TOL) & (np.abs(np.subtract(v1, v2)) <= STOP_TOL * (v1 + v2))
-
-
 def _safe(cone: CollisionCone, k1, v1, k2, v2, tol: float, side: int | None = None):
     """Safe (on the given side only, when one is given)."""
     if side is not None:
@@ -383,7 +375,7 @@ def nearest_safe_courses(pair: Pair, forbidden1_deg=(), forbidden2_deg=(), side:
         return _unchanged(SafeCourses, pair, Status.INFEASIBLE,
                           "no allowed pair of courses keeps d_min (hazard sectors cover every safe course)",
                           **initial)
-    if _stopped(x[i], v1, y[i], v2):
+    if same_motion(x[i], v1, y[i], v2):
         y[i] = x[i]
     new = pair.with_motion(course1_deg=math.degrees(x[i]), course2_deg=math.degrees(y[i]))
     return SafeCourses(status=Status.OPTIMAL, reason="", d_cpa=closest_approach(new).distance,
@@ -442,7 +434,7 @@ def nearest_safe_courses_batch(bearing_deg, distance, course1_deg, speed1, cours
         best = np.argmin(c, axis=1)[:, None]
         pick = lambda arr: np.take_along_axis(arr, best, 1)[:, 0]  # noqa: E731
         k1, k2 = pick(k1), pick(k2)
-        k2 = np.where(_stopped(k1, v1[work], k2, v2[work]), k1, k2)
+        k2 = np.where(same_motion(k1, v1[work], k2, v2[work]), k1, k2)
         course1[work] = np.mod(np.degrees(k1), 360.0)
         course2[work] = np.mod(np.degrees(k2), 360.0)
         cost[work] = pick(c) * DEG
@@ -541,7 +533,7 @@ def nearest_safe_speeds(pair: Pair, min_speed1: float = 0.0, min_speed2: float =
         return _unchanged(SafeSpeeds, pair, Status.NO_MANOEUVRE,
                           f"{why}: only stopping both UAVs would hold the distance", **initial)
     tol = MARGIN_RTOL * (pair.speed1 + pair.speed2)
-    if _stopped(k1, s1, k2, s2):
+    if same_motion(k1, s1, k2, s2):
         s1 = s2 = min(s1, s2)
     new = pair.with_motion(speed1=s1, speed2=s2)
     limit = ", ".join(filter(None, (_speed_limits(s1, lo1, "speed1"), _speed_limits(s2, lo2, "speed2"))))
@@ -615,7 +607,7 @@ def nearest_safe_course_speed(pair: Pair, speed_per_degree: float, forbidden1_de
                           "no allowed course of UAV 1 with a reachable speed of UAV 2 keeps d_min", **initial)
     s2 = min(v20, max(lo2, y[i]))
     course1 = math.degrees(x[i])
-    if _stopped(x[i], v1, k2, s2) and v1 <= v20:
+    if same_motion(x[i], v1, k2, s2) and v1 <= v20:
         course1, s2 = pair.course2_deg, v1  # exactly UAV 2's motion (a radian round trip is not exact)
     new = pair.with_motion(course1_deg=course1, speed2=s2)
     return SafeCourseSpeed(status=Status.OPTIMAL, reason="", d_cpa=closest_approach(new).distance,
