@@ -163,6 +163,10 @@ class _Problem:
                 k[b], v[b] = k[a], v[a]
         return k, v
 
+    def separated(self, k, speed) -> bool:
+        """Every pair keeps d_min at courses ``k`` (rad) and speeds, by the closest-approach formula."""
+        return not below_separation(self.separations(k, speed)[0], self.encounter.d_min).any()
+
     def separations(self, k, speed) -> np.ndarray:
         """Closest approach of every pair at courses ``k`` (rad) and speeds (the CPA formula, not the cones)."""
         x = np.array([u.x for u in self.encounter.uavs])
@@ -309,8 +313,7 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
             return _resolution(problem, Status.LOSS_OF_SEPARATION,
                                f"{problem.names[a]}-{problem.names[b]} already {pair.distance:.6g} m apart "
                                f"(d_min {pair.d_min:.6g} m) at t = 0", course0, speed0, 0.0, stats0, ())
-    d0, _ = problem.separations(course0, speed0)
-    if not below_separation(d0, encounter.d_min).any():
+    if problem.separated(course0, speed0):
         return _resolution(problem, Status.NO_CONFLICT, "every pair keeps d_min on its programme", course0,
                            speed0, 0.0, stats0, ())
     if problem.structure.n_vars == 0:
@@ -357,7 +360,7 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
         boxes.append((x, lbx, ubx))
         k, sp = problem.snapped(*nlp.unpack(x, speed0))
         status = res.status
-        if status is Status.OPTIMAL and below_separation(problem.separations(k, sp)[0], encounter.d_min).any():
+        if status is Status.OPTIMAL and not problem.separated(k, sp):
             status = Status.NUMERICAL_ERROR  # the solver's word is not the evidence
         tried.append(Alternative(label, sides, res.objective, status))
         if status is Status.OPTIMAL:
@@ -372,14 +375,13 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
             attempt(f"{label}, worst pair forced to side {side}", theta, speed, {**forced, worst: side}, False)
     if not answers:  # the recovery search may still find a separated motion: solve from it
         k, sp, reason = _recovery(problem, nlp, boxes)
-        if not below_separation(problem.separations(k, sp)[0], encounter.d_min).any():
+        if problem.separated(k, sp):
             attempt("recovery", wrap_pi(k - course0), sp, {}, True)
     best = min(answers, key=lambda a: a[0]) if answers else None
     iterations, solve_time = counters["iterations"], counters["time"]
     stats = SolverStats(method.value, iterations, build_time if built else 0.0, solve_time, len(tried))
     if best is None:
-        status = Status.NUMERICAL_ERROR if not below_separation(problem.separations(k, sp)[0],
-                                                                 encounter.d_min).any() else Status.INFEASIBLE
+        status = Status.NUMERICAL_ERROR if problem.separated(k, sp) else Status.INFEASIBLE
         if status is Status.NUMERICAL_ERROR:
             reason = "a separated manoeuvre exists (returned) but no NLP solve converged from it"
         return _resolution(problem, status, reason, k, sp, float(nlp.objective(
