@@ -11,7 +11,7 @@ import importlib
 __version__ = "0.1.0"
 
 _EXPORTS = {
-    "Pair": "encounter", "UAV": "encounter", "Encounter": "encounter", "CourseSector": "encounter",
+    "Pair": "encounter", "UAV": "encounter", "Encounter": "encounter", "CourseSector": "encounter", "KeepOutZone": "encounter",
     "Vehicle": "vehicle", "Braking": "vehicle", "available_models": "vehicle",
     "Status": "status",
     "solve": "optimiser", "Method": "optimiser", "Weights": "options", "Limits": "options",

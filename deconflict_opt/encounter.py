@@ -153,12 +153,28 @@ class CourseSector:
 
 
 @dataclass(frozen=True)
+class KeepOutZone:
+    """A static circular keep-out zone: no UAV may come closer than ``radius`` (m) to ``(x, y)``."""
+
+    name: str
+    x: float
+    y: float
+    radius: float
+
+    def __post_init__(self) -> None:
+        _checks.text("KeepOutZone.name", self.name)
+        for field_name in ("x", "y"):
+            object.__setattr__(self, field_name, _checks.real(f"KeepOutZone.{field_name}", getattr(self, field_name)))
+        object.__setattr__(self, "radius", _checks.positive("KeepOutZone.radius", self.radius))
+
+
+@dataclass(frozen=True)
 class Encounter:
     """N >= 2 UAVs, the permitted distance and the hazards of the manoeuvring area."""
 
     uavs: tuple[UAV, ...]
     d_min: float
-    hazards: tuple[CourseSector, ...] = field(default=())
+    hazards: tuple[CourseSector | KeepOutZone, ...] = field(default=())
 
     def __post_init__(self) -> None:
         if not isinstance(self.uavs, Sequence) or isinstance(self.uavs, str):
@@ -176,12 +192,13 @@ class Encounter:
         object.__setattr__(self, "uavs", uavs)
         object.__setattr__(self, "d_min", _checks.positive("Encounter.d_min", self.d_min))
         if not isinstance(self.hazards, Sequence) or isinstance(self.hazards, str):
-            raise InvalidTypeError(f"Encounter.hazards must be a sequence of CourseSector, got {self.hazards!r}")
+            raise InvalidTypeError(f"Encounter.hazards must be a sequence of CourseSector or KeepOutZone, "
+                                   f"got {self.hazards!r}")
         hazards = tuple(self.hazards)
         for i, h in enumerate(hazards):
-            if not isinstance(h, CourseSector):
-                raise InvalidTypeError(f"Encounter.hazards[{i}] must be a CourseSector, got {h!r}")
-            if h.uav not in names:
+            if not isinstance(h, (CourseSector, KeepOutZone)):
+                raise InvalidTypeError(f"Encounter.hazards[{i}] must be a CourseSector or KeepOutZone, got {h!r}")
+            if isinstance(h, CourseSector) and h.uav not in names:
                 raise InvalidInputError(f"Encounter.hazards[{i}].uav: no UAV named {h.uav!r}")
         object.__setattr__(self, "hazards", hazards)
 
@@ -206,7 +223,20 @@ class Encounter:
     def forbidden_courses(self, uav: int | str) -> ArcSet:
         """The union of the course sectors forbidden to a UAV."""
         name = self.uavs[self.index(uav)].name
-        return arcs_union([(h.from_deg, h.to_deg) for h in self.hazards if h.uav == name])
+        return arcs_union([(h.from_deg, h.to_deg) for h in self.hazards if isinstance(h, CourseSector)
+                           and h.uav == name])
+
+    @property
+    def zones(self) -> tuple[KeepOutZone, ...]:
+        """The keep-out zones among the hazards."""
+        return tuple(h for h in self.hazards if isinstance(h, KeepOutZone))
+
+    def zone_pair(self, uav: int | str, zone: KeepOutZone) -> Pair:
+        """A UAV and a zone in the paper's relative form: the zone is a motionless UAV 2, d_min its radius."""
+        u = self.uavs[self.index(uav)]
+        dx, dy = zone.x - u.x, zone.y - u.y
+        return Pair(math.degrees(math.atan2(dx, dy)), math.hypot(dx, dy), u.course_deg, u.speed, 0.0, 0.0,
+                    zone.radius)
 
     def states(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Arrays ``x, y, vx, vy`` of all UAVs (for vectorised detection)."""
@@ -217,7 +247,7 @@ class Encounter:
 
     @classmethod
     def from_pair(cls, pair: Pair, vehicle: Vehicle, names: tuple[str, str] = ("UAV1", "UAV2"),
-                  hazards: tuple[CourseSector, ...] = ()) -> Encounter:
+                  hazards: tuple[CourseSector | KeepOutZone, ...] = ()) -> Encounter:
         """UAV 1 at the origin, UAV 2 at the pair's bearing and distance."""
         if not isinstance(pair, Pair):
             raise InvalidTypeError(f"pair must be a Pair, got {pair!r}")

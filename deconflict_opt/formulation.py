@@ -29,6 +29,7 @@ class Structure:
 
     turn: tuple[bool, ...]
     speed: tuple[bool, ...]
+    zones: int = 0
 
     @property
     def n(self) -> int:
@@ -37,6 +38,12 @@ class Structure:
     @property
     def pairs(self) -> tuple[tuple[int, int], ...]:
         return tuple((a, b) for a in range(self.n) for b in range(a + 1, self.n))
+
+    @property
+    def rows(self) -> tuple[tuple[int, int], ...]:
+        """One separation constraint each: the pairs, then (UAV, -1) for every keep-out zone and UAV
+        (a zone is a motionless obstacle)."""
+        return self.pairs + tuple((i, -1) for _ in range(self.zones) for i in range(self.n))
 
     @property
     def n_vars(self) -> int:
@@ -66,16 +73,20 @@ class InstantaneousNLP:
     def __init__(self, structure: Structure) -> None:
         """Build the expression graph (SX) of the objective and the pairwise constraints."""
         self.structure = structure
-        n, pairs = structure.n, structure.pairs
+        n, rows = structure.n, structure.rows
         x = ca.SX.sym("x", structure.n_vars)
-        p = ca.SX.sym("p", 4 * n + 2 * len(pairs) + 1)
+        p = ca.SX.sym("p", 4 * n + 2 * len(rows) + 1)
         k0, v0, wk, wv = (p[i * n:(i + 1) * n] for i in range(4))
-        gamma, sign = p[4 * n:4 * n + len(pairs)], p[4 * n + len(pairs):4 * n + 2 * len(pairs)]
+        gamma, sign = p[4 * n:4 * n + len(rows)], p[4 * n + len(rows):4 * n + 2 * len(rows)]
         scale = p[-1]
         courses, speeds = self._motion(x, k0, v0)
         f = sum(wk[i] * (courses[i] - k0[i]) ** 2 + wv[i] * (speeds[i] - v0[i]) ** 2 for i in range(n))
-        g = ca.vertcat(*[sign[q] * (speeds[a] * ca.sin(courses[a] - gamma[q]) - speeds[b] * ca.sin(courses[b] - gamma[q]))
-                         for q, (a, b) in enumerate(pairs)]) if pairs else ca.SX.zeros(0)
+
+        def own(i, q):
+            return speeds[i] * ca.sin(courses[i] - gamma[q]) if i >= 0 else 0.0
+
+        g = ca.vertcat(*[sign[q] * (own(a, q) - own(b, q)) for q, (a, b) in enumerate(rows)]) if rows \
+            else ca.SX.zeros(0)
         # the solvers see f / scale, scale ~ the objective at the start: IPOPT's tolerances are
         # relative to the problem's scaling, and manoeuvres of a fraction of a degree have f ~ 1e-5
         self._x, self._p, self._f, self._g = x, p, f / scale, g

@@ -20,7 +20,7 @@ import numpy as np
 from .analytic import (course_bands, disturbance_matrix, nearest_safe_course_speed, nearest_safe_courses,
                        nearest_safe_speeds)
 from .analytic.cone import SAME_MOTION_TOL, CollisionCone, same_motion
-from .analytic.cpa import below_separation, pairwise_closest_approach
+from .analytic.cpa import below_separation, closest_approach_arrays, pairwise_closest_approach
 from .angles import FULL_CIRCLE, arcs_complement, arcs_contain, arcs_intersection, wrap_pi, wrap_pm180_deg
 from .encounter import Encounter
 from .errors import InvalidInputError, InvalidTypeError
@@ -38,7 +38,7 @@ took 0.4 s at n = 5 and over a minute at n = 20, IPOPT 0.8 s)."""
 MAX_PAIR_STARTS = 2
 """Dangerous pairs (worst first) whose analytic nearest points seed the enumeration."""
 STOP_TOL = SAME_MOTION_TOL
-"""Speeds within this (relative) of a bound sit on it; course changes within a thousandth of it are zero."""
+"""Speeds within this (relative) of a bound sit on it; course changes (rad) within it are zero."""
 OBJECTIVE_FLOOR = 1e-12
 """Below this the start's objective is not used to scale the NLP (the programme itself, f = 0)."""
 
@@ -72,7 +72,9 @@ class _Problem:
         unknown = sorted(set(weights.responsibility) - set(self.names))
         if unknown:
             raise InvalidInputError(f"Weights.responsibility: no UAV named {unknown}")
-        self.structure = Structure(tuple(u.can_turn for u in uavs), tuple(u.can_change_speed for u in uavs))
+        self.zones = encounter.zones
+        self.structure = Structure(tuple(u.can_turn for u in uavs), tuple(u.can_change_speed for u in uavs),
+                                   len(self.zones))
         self.course0 = np.radians([u.course_deg for u in uavs])
         self.speed0 = np.array([u.speed for u in uavs])
         r = np.array([weights.responsibility.get(n, 1.0) for n in self.names])
@@ -84,8 +86,11 @@ class _Problem:
         hi = np.array([min(u.vehicle.max_speed, limits.max_speed_factor * u.speed) for u in uavs])
         self.speed_bounds = tuple(zip(lo.tolist(), hi.tolist()))
         self.limits = limits
-        pairs = self.structure.pairs
-        self.pair_objects = [encounter.pair(a, b) for a, b in pairs]
+        # one relative-form Pair per constraint row: UAV pairs, then (UAV, zone) with the zone motionless
+        self.pair_objects = [encounter.pair(a, b) for a, b in self.structure.pairs]
+        self.pair_objects += [encounter.zone_pair(i, z) for z in self.zones for i in range(len(uavs))]
+        self.row_names = [f"{self.names[a]}-{self.names[b]}" for a, b in self.structure.pairs]
+        self.row_names += [f"{self.names[i]}-zone {z.name}" for z in self.zones for i in range(len(uavs))]
         self.cones = [None if p.separation_lost else CollisionCone.of(p) for p in self.pair_objects]
         self.speed_lo, self.speed_hi = lo, hi
         self.windows = [self._course_windows(i) if u.can_turn else [] for i, u in enumerate(uavs)]
@@ -140,8 +145,9 @@ class _Problem:
         """Passing side of every pair at a motion: the cone boundary it is beyond (or nearest to)."""
         k = self.course0 + theta
         sides = []
-        for (a, b), cone in zip(self.structure.pairs, self.cones):
-            m1, m2 = (cone.margin(s, k[a], speed[a], k[b], speed[b]) for s in (1, 2))
+        for (a, b), cone in zip(self.structure.rows, self.cones):
+            kb, vb = (k[b], speed[b]) if b >= 0 else (0.0, 0.0)
+            m1, m2 = (cone.margin(s, k[a], speed[a], kb, vb) for s in (1, 2))
             sides.append(1 if m1 <= m2 else 2)
         return tuple(sides)
 
@@ -153,7 +159,7 @@ class _Problem:
         exactly there; an ulp apart, its relative course is anything. Copying one UAV's motion to
         the other restores the exact point the solver converged to.
         """
-        theta = np.where(np.abs(theta) <= STOP_TOL * 1e-3, 0.0, theta)  # "no turn" exactly
+        theta = np.where(np.abs(theta) <= STOP_TOL, 0.0, theta)  # "no turn" exactly
         v = np.array(speed, dtype=float)
         for bound in (self.speed_lo, self.speed_hi):  # a stop (V = 0) must be exact for the CPA check
             v = np.where(np.abs(v - bound) <= STOP_TOL * np.maximum(1.0, bound), bound, v)
@@ -164,8 +170,27 @@ class _Problem:
         return k, v
 
     def separated(self, k, speed) -> bool:
-        """Every pair keeps d_min at courses ``k`` (rad) and speeds, by the closest-approach formula."""
-        return not below_separation(self.separations(k, speed)[0], self.encounter.d_min).any()
+        """Every pair keeps d_min and every UAV its distance from every zone, at courses ``k`` (rad) and
+        speeds, by the closest-approach formula."""
+        ratios = self.clearance_ratios(k, speed)
+        return not below_separation(ratios, 1.0).any()
+
+    def clearance_ratios(self, k, speed) -> np.ndarray:
+        """Closest approach of every constraint row over its required distance (d_min or zone radius)."""
+        d, _ = self.separations(k, speed)
+        ratios = [d[a, b] / self.encounter.d_min for a, b in self.structure.pairs]
+        zd, _ = self.zone_clearances(k, speed)
+        ratios += [zd[i, j] / z.radius for j, z in enumerate(self.zones) for i in range(len(self.names))]
+        return np.array(ratios)
+
+    def zone_clearances(self, k, speed):
+        """Closest approach of each UAV (rows) to each zone centre (columns), and when."""
+        x = np.array([u.x for u in self.encounter.uavs])[:, None]
+        y = np.array([u.y for u in self.encounter.uavs])[:, None]
+        cx = np.array([z.x for z in self.zones])[None, :]
+        cy = np.array([z.y for z in self.zones])[None, :]
+        vx, vy = (speed * np.sin(k))[:, None], (speed * np.cos(k))[:, None]
+        return closest_approach_arrays(cx - x, cy - y, -vx + 0.0 * cx, -vy + 0.0 * cy)
 
     def separations(self, k, speed) -> np.ndarray:
         """Closest approach of every pair at courses ``k`` (rad) and speeds (the CPA formula, not the cones)."""
@@ -264,9 +289,12 @@ def _resolution(problem, status, reason, k, speed, objective, stats, alternative
                                     math.inf, float(wrap_pm180_deg(course - u.course_deg))))
     seps = tuple(PairSeparation(enc.uavs[a].name, enc.uavs[b].name, float(d[a, b]), float(t[a, b]))
                  for a, b in problem.structure.pairs)
+    zd, zt = problem.zone_clearances(k, speed)
+    zones = tuple(PairSeparation(u.name, z.name, float(zd[i, j]), float(zt[i, j]))
+                  for j, z in enumerate(problem.zones) for i, u in enumerate(enc.uavs))
     return Resolution(status, reason, enc, tuple(manoeuvres), seps, {u.name: 0.0 for u in enc.uavs},
                       float(objective), stats, tuple(alternatives), problem.speed_bounds,
-                      problem.limits.max_course_change_deg, warm or {})
+                      problem.limits.max_course_change_deg, zones, warm or {})
 
 
 def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: Weights | None = None,
@@ -308,13 +336,13 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     zero, speed0 = np.zeros(n), problem.speed0
     course0 = problem.course0
     stats0 = SolverStats(method.value, 0, 0.0, 0.0, 0)
-    for (a, b), pair in zip(problem.structure.pairs, problem.pair_objects):
+    for name, pair in zip(problem.row_names, problem.pair_objects):
         if pair.separation_lost:
             return _resolution(problem, Status.LOSS_OF_SEPARATION,
-                               f"{problem.names[a]}-{problem.names[b]} already {pair.distance:.6g} m apart "
-                               f"(d_min {pair.d_min:.6g} m) at t = 0", course0, speed0, 0.0, stats0, ())
+                               f"{name} already {pair.distance:.6g} m apart (required {pair.d_min:.6g} m) at t = 0",
+                               course0, speed0, 0.0, stats0, ())
     if problem.separated(course0, speed0):
-        return _resolution(problem, Status.NO_CONFLICT, "every pair keeps d_min on its programme", course0,
+        return _resolution(problem, Status.NO_CONFLICT, "every pair and zone keeps its distance on the programme", course0,
                            speed0, 0.0, stats0, ())
     if problem.structure.n_vars == 0:
         return _resolution(problem, Status.INFEASIBLE, "no UAV may turn or change speed", course0, speed0, 0.0,
@@ -400,15 +428,13 @@ def _recovery(problem: _Problem, nlp, boxes) -> tuple[np.ndarray, np.ndarray, st
     """
     from scipy.optimize import minimize
 
-    names, pairs = problem.names, problem.structure.pairs
-    speed0 = problem.speed0
+    names, speed0 = problem.names, problem.speed0
 
     def motion(x, lbx, ubx):
         return problem.snapped(*nlp.unpack(np.clip(x, lbx, ubx), speed0))
 
-    def smallest(x, lbx, ubx):
-        d = problem.separations(*motion(x, lbx, ubx))[0]
-        return min(d[a, b] for a, b in pairs)
+    def smallest(x, lbx, ubx):  # of the distances over their requirements: pairs and zones alike
+        return float(np.min(problem.clearance_ratios(*motion(x, lbx, ubx))))
 
     best = None
     for x0, lbx, ubx in boxes:
@@ -422,8 +448,10 @@ def _recovery(problem: _Problem, nlp, boxes) -> tuple[np.ndarray, np.ndarray, st
             best = (value, x, lbx, ubx)
     value, x, lbx, ubx = best
     k, sp = motion(x, lbx, ubx)
-    d = problem.separations(k, sp)[0]
-    a, b = min(pairs, key=lambda q: d[q])
+    row = int(np.argmin(problem.clearance_ratios(k, sp)))
+    a, b = problem.structure.rows[row]
+    required = problem.pair_objects[row].d_min
+    other = names[b] if b >= 0 else f"zone {problem.zones[(row - len(problem.structure.pairs)) // len(names)].name}"
     scale = np.maximum(1.0, np.abs(ubx - lbx))
     binding, i_x = [], 0
     for i, name in enumerate(names):
@@ -439,8 +467,8 @@ def _recovery(problem: _Problem, nlp, boxes) -> tuple[np.ndarray, np.ndarray, st
                 binding.append(f"{name} at its highest allowed speed")
             i_x += 1
     limits = "; binding: " + ", ".join(binding) if binding else ""
-    return k, sp, (f"no manoeuvre within the limits keeps d_min {problem.encounter.d_min:.6g} m: the best "
-                   f"reaches {value:.6g} m between {names[a]} and {names[b]}{limits}")
+    return k, sp, (f"no manoeuvre within the limits keeps the required distances: the best reaches "
+                   f"{value * required:.6g} m (required {required:.6g} m) between {names[a]} and {other}{limits}")
 
 
 def _backend(method: Method, qp_solver: str):

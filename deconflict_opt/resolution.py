@@ -137,6 +137,8 @@ class Resolution:
     speed_bounds : tuple of (lo, hi)
         The speed range each UAV was allowed (for :meth:`verify`).
     max_course_change_deg : float
+    zone_clearances : tuple of PairSeparation
+        Per UAV and keep-out zone (``second`` is the zone's name), the closest approach to its centre.
     """
 
     status: Status
@@ -150,6 +152,7 @@ class Resolution:
     alternatives: tuple[Alternative, ...]
     speed_bounds: tuple[tuple[float, float], ...]
     max_course_change_deg: float
+    zone_clearances: tuple[PairSeparation, ...] = ()
     warm: dict = field(default_factory=dict, repr=False, compare=False)
 
     def manoeuvre(self, uav: str) -> Manoeuvre:
@@ -174,8 +177,6 @@ class Resolution:
         it samples each pair's distance over a window covering its closest approach and
         polishes the smallest sample with a bounded scalar search.
         """
-        from scipy.optimize import minimize_scalar
-
         seps = []
         names = [u.name for u in self.encounter.uavs]
         d_min = self.encounter.d_min
@@ -184,20 +185,20 @@ class Resolution:
                 def dist(t, a=a, b=b):
                     tr = self.trajectory(t)
                     return np.hypot(tr.x[b] - tr.x[a], tr.y[b] - tr.y[a])
-                horizon = self._window(a, b)
-                ts = np.linspace(0.0, horizon, VERIFY_SAMPLES)
-                ds = dist(ts)
-                i = int(np.argmin(ds))
-                lo, hi = ts[max(0, i - 1)], ts[min(len(ts) - 1, i + 1)]
-                best_t, best_d = ts[i], ds[i]
-                if hi > lo:
-                    r = minimize_scalar(lambda s: float(dist(s)[0]), bounds=(lo, hi), method="bounded",
-                                        options={"xatol": 1e-9 * max(1.0, hi)})
-                    if r.fun < best_d:
-                        best_t, best_d = r.x, r.fun
-                seps.append(PairSeparation(names[a], names[b], float(best_d), float(best_t)))
+                d, t = self._closest_sampled(dist, self._window(a, b))
+                seps.append(PairSeparation(names[a], names[b], d, t))
         violations = [f"{s.first}-{s.second}: separation {s.distance:.6g} m < d_min {d_min:.6g} m"
                       for s in seps if s.distance < d_min * (1.0 - VERIFY_RTOL)]
+        for zone in self.encounter.zones:
+            for i, u in enumerate(self.encounter.uavs):
+                def to_centre(s, i=i, zone=zone):
+                    tr = self.trajectory(s)
+                    return np.hypot(tr.x[i] - zone.x, tr.y[i] - zone.y)
+                d, t = self._closest_sampled(to_centre, self._zone_window(i, zone))
+                seps.append(PairSeparation(u.name, zone.name, d, t))
+                if d < zone.radius * (1.0 - VERIFY_RTOL):
+                    violations.append(f"{u.name}: {d:.6g} m from the centre of keep-out zone {zone.name} "
+                                      f"(radius {zone.radius:.6g} m)")
         for m, u in zip(self.manoeuvres, self.encounter.uavs):
             if m.course_change_deg != 0.0 and not u.can_turn:
                 violations.append(f"{m.uav}: turns by {m.course_change_deg:.6g}° but may not turn")
@@ -213,6 +214,31 @@ class Resolution:
                 violations.append(f"{m.uav}: course change {m.course_change_deg:.6g}° beyond "
                                   f"±{self.max_course_change_deg:.6g}°")
         return Verification(not violations, tuple(seps), tuple(violations))
+
+    @staticmethod
+    def _closest_sampled(dist, horizon: float) -> tuple[float, float]:
+        """Smallest value of ``dist(t)`` on [0, horizon]: dense samples, then a bounded polish."""
+        from scipy.optimize import minimize_scalar
+
+        ts = np.linspace(0.0, horizon, VERIFY_SAMPLES)
+        ds = dist(ts)
+        i = int(np.argmin(ds))
+        lo, hi = ts[max(0, i - 1)], ts[min(len(ts) - 1, i + 1)]
+        best_t, best_d = ts[i], ds[i]
+        if hi > lo:
+            r = minimize_scalar(lambda s: float(dist(s)[0]), bounds=(lo, hi), method="bounded",
+                                options={"xatol": 1e-9 * max(1.0, hi)})
+            if r.fun < best_d:
+                best_t, best_d = r.x, r.fun
+        return float(best_d), float(best_t)
+
+    def _zone_window(self, i: int, zone) -> float:
+        """A time window containing UAV i's closest approach to a zone centre."""
+        u, m = self.encounter.uavs[i], self.manoeuvres[i]
+        v = m.speed * np.array([math.sin(math.radians(m.course_deg)), math.cos(math.radians(m.course_deg))])
+        r = np.array([zone.x - u.x, zone.y - u.y])
+        vv = float(v @ v)
+        return 2.0 * max(0.0, float(r @ v) / vv) + 1.0 if vv > 0 else 1.0
 
     def _window(self, a: int, b: int) -> float:
         """A time window that contains the pair's closest approach (straight lines after t = 0)."""

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from deconflict_opt import (UAV, CourseSector, Encounter, InvalidInputError, InvalidTypeError, Limits, Pair, Status, Vehicle,
+from deconflict_opt import (UAV, CourseSector, Encounter, KeepOutZone, InvalidInputError, InvalidTypeError, Limits, Pair, Status, Vehicle,
                             Weights, solve)
 from deconflict_opt.analytic import nearest_safe_course_speed, nearest_safe_courses, nearest_safe_speeds
 from deconflict_opt.angles import wrap_pm180_deg
@@ -236,3 +236,37 @@ def test_verify_flags_a_uav_that_may_not_manoeuvre():
     frozen = dataclasses.replace(r.encounter, uavs=tuple(dataclasses.replace(u, can_turn=False)
                                                           for u in r.encounter.uavs))
     assert not dataclasses.replace(r, encounter=frozen).verify().ok
+
+
+def test_keep_out_zones_are_avoided_in_continuous_time():
+    pair = Pair(90, 3000.0, 45, 8.0, 315, 10.0, 1000.0)
+    free = solve(_encounter(pair, speed=(False, False)), weights=Weights(speed=0.0))
+    m = free.manoeuvre("UAV1")
+    k = math.radians(m.course_deg)
+    zone = KeepOutZone("Z", 1500 * math.sin(k), 1500 * math.cos(k), 300.0)  # on UAV1's evasion path
+    enc = dataclasses.replace(_encounter(pair, speed=(False, False)), hazards=(zone,))
+    r = solve(enc, weights=Weights(speed=0.0))
+    assert r.status is Status.OPTIMAL and r.verify().ok, r.verify().violations
+    assert r.objective >= free.objective
+    clear = {c.first: c.distance for c in r.zone_clearances}
+    assert clear["UAV1"] >= 300.0 * (1 - 1e-9)
+    # the fine simulation agrees with the reported clearances
+    fine = {s.first: s.distance for s in r.verify().separations if s.second == "Z"}
+    assert fine["UAV1"] == pytest.approx(clear["UAV1"], rel=1e-6)
+
+
+def test_a_lone_uav_heading_into_a_zone_turns_away():
+    a = UAV("A", 0, 0, 0, 10, IDEAL, True, False)
+    b = UAV("B", 50000, 0, 90, 10, IDEAL, True, False)   # far away, no conflict
+    enc = Encounter((a, b), 500.0, hazards=(KeepOutZone("Z", 0, 3000, 400.0),))
+    r = solve(enc, weights=Weights(speed=0.0))
+    assert r.status is Status.OPTIMAL and r.verify().ok
+    assert abs(r.manoeuvre("A").course_change_deg) == pytest.approx(math.degrees(math.asin(400 / 3000)), rel=1e-6)
+    assert r.manoeuvre("B").course_change_deg == 0.0
+
+
+def test_inside_a_zone_is_lost_separation():
+    enc = Encounter((UAV("A", 0, 0, 0, 10, IDEAL), UAV("B", 9000, 0, 0, 10, IDEAL)), 500.0,
+                    hazards=(KeepOutZone("Z", 0, 100, 400.0),))
+    r = solve(enc)
+    assert r.status is Status.LOSS_OF_SEPARATION and "zone Z" in r.reason
