@@ -356,59 +356,14 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     build_time = time.perf_counter() - t_build
     starts = _analytic_starts(problem) + ([_guess_start(problem, warm_start)] if warm_start is not None else [])
     starts.append(("programme", zero, speed0.copy(), {}, False))
-    backend = _backend(method, qp_solver)
     warm = (warm_start.warm if isinstance(warm_start, Resolution)
             and warm_start.warm.get("structure") == problem.structure else {})
-    tried, seen, answers, boxes = [], set(), [], []
-    counters = {"iterations": 0, "time": 0.0}
-
-    def attempt(label, theta, speed, forced, distinct):
-        """Solve one discrete choice (passing sides, course windows) from one start.
-
-        Each pair passes on the side its start is beyond, except pairs whose side the start was
-        made for (``forced``: pair index -> side). A choice already solved is skipped unless the
-        start is ``distinct`` (a different local optimum of the same choice).
-        """
-        sides = tuple(forced.get(q, side) for q, side in enumerate(problem.sides_at(theta, speed)))
-        lbx, ubx, windows = problem.bounds_for(theta)
-        key = (sides, windows) + ((tuple(np.round(theta, 9)), tuple(np.round(speed, 9))) if distinct else ())
-        if key in seen:
-            return
-        seen.add(key)
-        x0 = np.clip(nlp.decision(theta, speed), lbx, ubx)
-        boxes.append((x0, lbx, ubx))
-        f0 = float(nlp.objective(x0, problem.parameters(sides)))
-        p = problem.parameters(sides, f0 if f0 > OBJECTIVE_FLOOR else 1.0)
-        mult = warm if warm.get("sides") == sides else {}
-        res = backend(nlp, x0, p, lbx, ubx, 0.0, mult.get("lam_g"), mult.get("lam_x"))
-        counters["iterations"] += res.iterations
-        counters["time"] += res.solve_time
-        # bounds are exact: a solver's answer an ulp outside (IPOPT's -1e-17 for a full stop) is rounding
-        x = np.clip(res.x, lbx, ubx)
-        boxes.append((x, lbx, ubx))
-        k, sp = problem.snapped(*nlp.unpack(x, speed0))
-        status = res.status
-        if status is Status.OPTIMAL and not problem.separated(k, sp):
-            status = Status.NUMERICAL_ERROR  # the solver's word is not the evidence
-        tried.append(Alternative(label, sides, res.objective, status))
-        if status is Status.OPTIMAL:
-            answers.append((res.objective, k, sp, res, sides))
-
-    for start in starts:
-        attempt(*start)
-    worst = _worst_pair_index(problem)
-    for side in (1, 2):  # both passing sides of the worst pair, whatever the starts gave
-        if not any(alt.sides[worst] == side for alt in tried):
-            label, theta, speed, forced, _ = starts[0]
-            attempt(f"{label}, worst pair forced to side {side}", theta, speed, {**forced, worst: side}, False)
-    if not answers:  # the recovery search may still find a separated motion: solve from it
-        k, sp, reason = _recovery(problem, nlp, boxes)
-        if problem.separated(k, sp):
-            attempt("recovery", wrap_pi(k - course0), sp, {}, True)
-    best = min(answers, key=lambda a: a[0]) if answers else None
-    iterations, solve_time = counters["iterations"], counters["time"]
+    search = _Search(problem, nlp, _backend(method, qp_solver), warm)
+    best = search.run(starts)
+    tried, iterations, solve_time = search.tried, search.iterations, search.solve_time
     stats = SolverStats(method.value, iterations, build_time if built else 0.0, solve_time, len(tried))
     if best is None:
+        k, sp, reason = search.recovery
         status = Status.NUMERICAL_ERROR if problem.separated(k, sp) else Status.INFEASIBLE
         if status is Status.NUMERICAL_ERROR:
             reason = "a separated manoeuvre exists (returned) but no NLP solve converged from it"
@@ -417,6 +372,69 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     objective, k, sp, res, sides = best
     return _resolution(problem, Status.OPTIMAL, "", k, sp, objective, stats, tried,
                        {"sides": sides, "lam_g": res.lam_g, "lam_x": res.lam_x, "structure": problem.structure})
+
+
+class _Search:
+    """The enumeration of discrete choices: one NLP solve per (passing sides, course windows)."""
+
+    def __init__(self, problem: _Problem, nlp, backend, warm: dict) -> None:
+        self.problem, self.nlp, self.backend, self.warm = problem, nlp, backend, warm
+        self.tried: list[Alternative] = []
+        self.answers: list = []
+        self.boxes: list = []
+        self.seen: set = set()
+        self.iterations, self.solve_time = 0, 0.0
+        self.recovery = None
+
+    def run(self, starts):
+        """Every start, both sides of the worst pair, and the recovery if nothing separated came out;
+        returns the cheapest separated answer ``(objective, k, speed, result, sides)`` or None."""
+        problem = self.problem
+        for start in starts:
+            self.attempt(*start)
+        worst = _worst_pair_index(problem)
+        for side in (1, 2):  # both passing sides of the worst pair, whatever the starts gave
+            if not any(alt.sides[worst] == side for alt in self.tried):
+                label, theta, speed, forced, _ = starts[0]
+                self.attempt(f"{label}, worst pair forced to side {side}", theta, speed, {**forced, worst: side}, False)
+        if not self.answers:  # the recovery search may still find a separated motion: solve from it
+            self.recovery = _recovery(problem, self.nlp, self.boxes)
+            k, sp, _ = self.recovery
+            if problem.separated(k, sp):
+                self.attempt("recovery", wrap_pi(k - problem.course0), sp, {}, True)
+        return min(self.answers, key=lambda a: a[0]) if self.answers else None
+
+    def attempt(self, label, theta, speed, forced, distinct) -> None:
+        """Solve one discrete choice (passing sides, course windows) from one start.
+
+        Each pair passes on the side its start is beyond, except pairs whose side the start was
+        made for (``forced``: row index -> side). A choice already solved is skipped unless the
+        start is ``distinct`` (a different local optimum of the same choice).
+        """
+        problem, nlp = self.problem, self.nlp
+        sides = tuple(forced.get(q, side) for q, side in enumerate(problem.sides_at(theta, speed)))
+        lbx, ubx, windows = problem.bounds_for(theta)
+        key = (sides, windows) + ((tuple(np.round(theta, 9)), tuple(np.round(speed, 9))) if distinct else ())
+        if key in self.seen:
+            return
+        self.seen.add(key)
+        x0 = np.clip(nlp.decision(theta, speed), lbx, ubx)
+        f0 = float(nlp.objective(x0, problem.parameters(sides)))
+        p = problem.parameters(sides, f0 if f0 > OBJECTIVE_FLOOR else 1.0)
+        mult = self.warm if self.warm.get("sides") == sides else {}
+        res = self.backend(nlp, x0, p, lbx, ubx, 0.0, mult.get("lam_g"), mult.get("lam_x"))
+        self.iterations += res.iterations
+        self.solve_time += res.solve_time
+        # bounds are exact: a solver's answer an ulp outside (IPOPT's -1e-17 for a full stop) is rounding
+        x = np.clip(res.x, lbx, ubx)
+        self.boxes += [(x0, lbx, ubx), (x, lbx, ubx)]
+        k, sp = problem.snapped(*nlp.unpack(x, problem.speed0))
+        status = res.status
+        if status is Status.OPTIMAL and not problem.separated(k, sp):
+            status = Status.NUMERICAL_ERROR  # the solver's word is not the evidence
+        self.tried.append(Alternative(label, sides, res.objective, status))
+        if status is Status.OPTIMAL:
+            self.answers.append((res.objective, k, sp, res, sides))
 
 
 def _recovery(problem: _Problem, nlp, boxes) -> tuple[np.ndarray, np.ndarray, str]:
