@@ -190,7 +190,7 @@ class _Problem:
         cx = np.array([z.x for z in self.zones])[None, :]
         cy = np.array([z.y for z in self.zones])[None, :]
         vx, vy = (speed * np.sin(k))[:, None], (speed * np.cos(k))[:, None]
-        return closest_approach_arrays(cx - x, cy - y, -vx + 0.0 * cx, -vy + 0.0 * cy)
+        return closest_approach_arrays(cx - x, cy - y, -vx, -vy)  # broadcast to (UAV, zone)
 
     def separations(self, k, speed) -> np.ndarray:
         """Closest approach of every pair at courses ``k`` (rad) and speeds (the CPA formula, not the cones)."""

@@ -232,20 +232,24 @@ class Resolution:
                 best_t, best_d = r.x, r.fun
         return float(best_d), float(best_t)
 
+    def _velocity(self, i: int) -> np.ndarray:
+        """Velocity (east, north) of UAV i after its manoeuvre."""
+        m = self.manoeuvres[i]
+        k = math.radians(m.course_deg)
+        return m.speed * np.array([math.sin(k), math.cos(k)])
+
+    @staticmethod
+    def _cpa_window(r: np.ndarray, u: np.ndarray) -> float:
+        """A time window containing the closest approach of relative position r moving at u."""
+        uu = float(u @ u)
+        return 2.0 * max(0.0, -float(r @ u) / uu) + 1.0 if uu > 0 else 1.0
+
     def _zone_window(self, i: int, zone) -> float:
         """A time window containing UAV i's closest approach to a zone centre."""
-        u, m = self.encounter.uavs[i], self.manoeuvres[i]
-        v = m.speed * np.array([math.sin(math.radians(m.course_deg)), math.cos(math.radians(m.course_deg))])
-        r = np.array([zone.x - u.x, zone.y - u.y])
-        vv = float(v @ v)
-        return 2.0 * max(0.0, float(r @ v) / vv) + 1.0 if vv > 0 else 1.0
+        u = self.encounter.uavs[i]
+        return self._cpa_window(np.array([zone.x - u.x, zone.y - u.y]), -self._velocity(i))
 
     def _window(self, a: int, b: int) -> float:
         """A time window that contains the pair's closest approach (straight lines after t = 0)."""
         ua, ub = self.encounter.uavs[a], self.encounter.uavs[b]
-        ma, mb = self.manoeuvres[a], self.manoeuvres[b]
-        va = ma.speed * np.array([math.sin(math.radians(ma.course_deg)), math.cos(math.radians(ma.course_deg))])
-        vb = mb.speed * np.array([math.sin(math.radians(mb.course_deg)), math.cos(math.radians(mb.course_deg))])
-        r, u = np.array([ub.x - ua.x, ub.y - ua.y]), vb - va
-        uu = float(u @ u)
-        return 2.0 * max(0.0, -float(r @ u) / uu) + 1.0 if uu > 0 else 1.0
+        return self._cpa_window(np.array([ub.x - ua.x, ub.y - ua.y]), self._velocity(b) - self._velocity(a))

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..angles import wrap_pi
 from ..encounter import Pair
 from ..errors import InvalidInputError
 
@@ -71,6 +72,4 @@ def same_motion(k1, v1, k2, v2):
     At zero relative velocity a pair is safe only *exactly*: an ulp apart its relative course is
     anything. Optima found there must be returned as exactly equal motions; this says when.
     """
-    d = np.subtract(k1, k2)
-    d = d - 2.0 * np.pi * np.rint(d / (2.0 * np.pi))
-    return (np.abs(d) <= SAME_MOTION_TOL) & (np.abs(np.subtract(v1, v2)) <= SAME_MOTION_TOL * np.add(v1, v2))
+    return (np.abs(wrap_pi(np.subtract(k1, k2))) <= SAME_MOTION_TOL) & (np.abs(np.subtract(v1, v2)) <= SAME_MOTION_TOL * np.add(v1, v2))
