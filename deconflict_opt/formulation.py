@@ -67,64 +67,35 @@ class Parameters:
                                self.gamma, self.sign, [self.objective_scale]])
 
 
-class InstantaneousNLP:
-    """Objective, constraints and their derivatives as compiled CasADi functions."""
+@dataclass(frozen=True)
+class SolveSetup:
+    """The data of one NLP solve: the compiled NLP, start, parameters, bounds; ``key`` identifies the
+    discrete choice (with the passing sides); ``laws`` and ``scale`` (physical variable = solver's
+    variable × scale) belong to the dynamic model."""
 
-    def __init__(self, structure: Structure) -> None:
-        """Build the expression graph (SX) of the objective and the pairwise constraints."""
-        self.structure = structure
-        n, rows = structure.n, structure.rows
-        x = ca.SX.sym("x", structure.n_vars)
-        p = ca.SX.sym("p", 4 * n + 2 * len(rows) + 1)
-        k0, v0, wk, wv = (p[i * n:(i + 1) * n] for i in range(4))
-        gamma, sign = p[4 * n:4 * n + len(rows)], p[4 * n + len(rows):4 * n + 2 * len(rows)]
-        scale = p[-1]
-        courses, speeds = self._motion(x, k0, v0)
-        f = sum(wk[i] * (courses[i] - k0[i]) ** 2 + wv[i] * (speeds[i] - v0[i]) ** 2 for i in range(n))
+    nlp: CompiledNLP
+    x0: np.ndarray
+    p: np.ndarray
+    lbx: np.ndarray
+    ubx: np.ndarray
+    key: tuple
+    laws: tuple[str, ...] = ()
+    scale: np.ndarray | None = None
 
-        def own(i, q):
-            return speeds[i] * ca.sin(courses[i] - gamma[q]) if i >= 0 else 0.0
 
-        g = ca.vertcat(*[sign[q] * (own(a, q) - own(b, q)) for q, (a, b) in enumerate(rows)]) if rows \
-            else ca.SX.zeros(0)
+class CompiledNLP:
+    """An NLP ``min f(x, p) s.t. g(x, p) <= 0, lbx <= x <= ubx`` as compiled CasADi functions, with the
+    solvers built on it once (IPOPT cold and warm, CasADi's sqpmethod) and the exact derivatives used
+    by the SQP back-end. Subclasses build the expressions and call :meth:`_compile`."""
+
+    def _compile(self, x, p, f, scale, g, regularisation=0.0) -> None:
         # the solvers see f / scale, scale ~ the objective at the start: IPOPT's tolerances are
-        # relative to the problem's scaling, and manoeuvres of a fraction of a degree have f ~ 1e-5
-        self._x, self._p, self._f, self._g = x, p, f / scale, g
+        # relative to the problem's scaling, and manoeuvres of a fraction of a degree have f ~ 1e-5;
+        # a regularisation (of otherwise flat directions) is added to what the solvers see only
+        self._x, self._p, self._f, self._g = x, p, f / scale + regularisation, g
         self.objective = ca.Function("f", [x, p], [f])
         self.scaled_objective = ca.Function("f_scaled", [x, p], [self._f])
         self.constraints = ca.Function("g", [x, p], [g])
-
-    def _motion(self, x, k0, v0):
-        """Courses and speeds of all UAVs as expressions of the decision vector."""
-        s, i_x = self.structure, 0
-        courses, speeds = [], []
-        for i in range(s.n):
-            if s.turn[i]:
-                courses.append(k0[i] + x[i_x])
-                i_x += 1
-            else:
-                courses.append(k0[i])
-        for i in range(s.n):
-            if s.speed[i]:
-                speeds.append(x[i_x])
-                i_x += 1
-            else:
-                speeds.append(v0[i])
-        return courses, speeds
-
-    def decision(self, course_change: np.ndarray, speed: np.ndarray) -> np.ndarray:
-        """Pack per-UAV course changes (rad) and speeds into the decision vector."""
-        s = self.structure
-        return np.concatenate([np.asarray(course_change)[list(s.turn)], np.asarray(speed)[list(s.speed)]])
-
-    def unpack(self, x: np.ndarray, speed0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Per-UAV course changes (rad) and speeds from the decision vector."""
-        s = self.structure
-        theta, speed = np.zeros(s.n), np.array(speed0, dtype=float)
-        nt = sum(s.turn)
-        theta[list(s.turn)] = x[:nt]
-        speed[list(s.speed)] = x[nt:]
-        return theta, speed
 
     @cached_property
     def derivatives(self) -> ca.Function:
@@ -168,6 +139,61 @@ class InstantaneousNLP:
     def _ipopt_warm(self) -> ca.Function:
         return self._make_ipopt(True)
 
+
+
+class InstantaneousNLP(CompiledNLP):
+    """The instantaneous manoeuvre (module docstring) as a compiled NLP."""
+
+    def __init__(self, structure: Structure) -> None:
+        """Build the expression graph (SX) of the objective and the pairwise constraints."""
+        self.structure = structure
+        n, rows = structure.n, structure.rows
+        x = ca.SX.sym("x", structure.n_vars)
+        p = ca.SX.sym("p", 4 * n + 2 * len(rows) + 1)
+        k0, v0, wk, wv = (p[i * n:(i + 1) * n] for i in range(4))
+        gamma, sign = p[4 * n:4 * n + len(rows)], p[4 * n + len(rows):4 * n + 2 * len(rows)]
+        scale = p[-1]
+        courses, speeds = self._motion(x, k0, v0)
+        f = sum(wk[i] * (courses[i] - k0[i]) ** 2 + wv[i] * (speeds[i] - v0[i]) ** 2 for i in range(n))
+
+        def own(i, q):
+            return speeds[i] * ca.sin(courses[i] - gamma[q]) if i >= 0 else 0.0
+
+        g = ca.vertcat(*[sign[q] * (own(a, q) - own(b, q)) for q, (a, b) in enumerate(rows)]) if rows \
+            else ca.SX.zeros(0)
+        self._compile(x, p, f, scale, g)
+
+    def _motion(self, x, k0, v0):
+        """Courses and speeds of all UAVs as expressions of the decision vector."""
+        s, i_x = self.structure, 0
+        courses, speeds = [], []
+        for i in range(s.n):
+            if s.turn[i]:
+                courses.append(k0[i] + x[i_x])
+                i_x += 1
+            else:
+                courses.append(k0[i])
+        for i in range(s.n):
+            if s.speed[i]:
+                speeds.append(x[i_x])
+                i_x += 1
+            else:
+                speeds.append(v0[i])
+        return courses, speeds
+
+    def decision(self, course_change: np.ndarray, speed: np.ndarray) -> np.ndarray:
+        """Pack per-UAV course changes (rad) and speeds into the decision vector."""
+        s = self.structure
+        return np.concatenate([np.asarray(course_change)[list(s.turn)], np.asarray(speed)[list(s.speed)]])
+
+    def unpack(self, x: np.ndarray, speed0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per-UAV course changes (rad) and speeds from the decision vector."""
+        s = self.structure
+        theta, speed = np.zeros(s.n), np.array(speed0, dtype=float)
+        nt = sum(s.turn)
+        theta[list(s.turn)] = x[:nt]
+        speed[list(s.speed)] = x[nt:]
+        return theta, speed
 
 _BUILT: dict[Structure, InstantaneousNLP] = {}
 

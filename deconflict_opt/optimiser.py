@@ -10,6 +10,7 @@ The result lists every alternative tried.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import time
 from collections.abc import Mapping
@@ -24,7 +25,9 @@ from .analytic.cpa import below_separation, closest_approach_arrays, pairwise_cl
 from .angles import FULL_CIRCLE, arcs_complement, arcs_contain, arcs_intersection, wrap_pi, wrap_pm180_deg
 from .encounter import Encounter
 from .errors import InvalidInputError, InvalidTypeError
-from .formulation import Parameters, Structure, nlp_for
+from .dynamic_problem import DynamicModel, needs_dynamics
+from .dynamics import PASSIVE_FLOOR
+from .formulation import Parameters, SolveSetup, Structure, nlp_for
 from .options import Limits, Weights
 from .resolution import Alternative, Manoeuvre, PairSeparation, Resolution, SolverStats
 from .status import Status
@@ -94,6 +97,7 @@ class _Problem:
         self.cones = [None if p.separation_lost else CollisionCone.of(p) for p in self.pair_objects]
         self.speed_lo, self.speed_hi = lo, hi
         self.windows = [self._course_windows(i) if u.can_turn else [] for i, u in enumerate(uavs)]
+        self.dynamic = needs_dynamics(encounter)
 
     def _course_windows(self, i: int) -> list[tuple[float, float]]:
         """Intervals of course change (rad) allowed to UAV i: within ±max change, outside hazard sectors.
@@ -123,17 +127,21 @@ class _Problem:
         discrete choice, taken from the start like the passing sides.
         """
         lo, hi, chosen = [], [], []
-        for i, windows in enumerate(self.windows):
-            if not self.structure.turn[i]:
-                continue
-            gaps = [0.0 if a <= theta[i] <= b else min(abs(theta[i] - a), abs(theta[i] - b)) for a, b in windows]
-            j = int(np.argmin(gaps))
-            lo.append(windows[j][0])
-            hi.append(windows[j][1])
-            chosen.append(j)
+        for i in range(len(self.windows)):
+            if self.structure.turn[i]:
+                a, b, j = self.window(i, theta[i])
+                lo.append(a)
+                hi.append(b)
+                chosen.append(j)
         speed = list(self.structure.speed)
         return (np.concatenate([lo, self.speed_lo[speed]]), np.concatenate([hi, self.speed_hi[speed]]),
                 tuple(chosen))
+
+    def window(self, i: int, theta: float) -> tuple[float, float, int]:
+        """UAV i's allowed course-change interval nearest ``theta`` (rad), and its index."""
+        gaps = [0.0 if a <= theta <= b else min(abs(theta - a), abs(theta - b)) for a, b in self.windows[i]]
+        j = int(np.argmin(gaps))
+        return (*self.windows[i][j], j)
 
     def parameters(self, sides, objective_scale: float = 1.0) -> np.ndarray:
         gamma = np.array([c.gamma(s) for c, s in zip(self.cones, sides)])
@@ -352,30 +360,64 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
         return _resolution(problem, Status.INFEASIBLE, f"every course within ±{limits.max_course_change_deg:g}° is "
                            f"forbidden to {', '.join(boxed)} (hazard sectors)", course0, speed0, 0.0, stats0, ())
     t_build = time.perf_counter()
-    nlp, built = nlp_for(problem.structure)
+    nlp, built = nlp_for(problem.structure)  # the dynamic model uses it for its recovery motion
     build_time = time.perf_counter() - t_build
     starts = _analytic_starts(problem) + ([_guess_start(problem, warm_start)] if warm_start is not None else [])
     starts.append(("programme", zero, speed0.copy(), {}, False))
-    warm = (warm_start.warm if isinstance(warm_start, Resolution)
-            and warm_start.warm.get("structure") == problem.structure else {})
-    search = _Search(problem, nlp, _backend(method, qp_solver), warm)
+    warm = warm_start.warm if isinstance(warm_start, Resolution) else {}
+    model = DynamicModel(problem, weights) if problem.dynamic else None
+    search = (_DynamicSearch(problem, nlp, _backend(method, qp_solver), warm, model) if model
+              else _Search(problem, nlp, _backend(method, qp_solver), warm))
     best = search.run(starts)
     tried, iterations, solve_time = search.tried, search.iterations, search.solve_time
-    stats = SolverStats(method.value, iterations, build_time if built else 0.0, solve_time, len(tried))
+    build_time = (build_time if built else 0.0) + (model.build_time if model else 0.0)
+    stats = SolverStats(method.value, iterations, build_time, solve_time, len(tried))
     if best is None:
         k, sp, reason = search.recovery
-        status = Status.NUMERICAL_ERROR if problem.separated(k, sp) else Status.INFEASIBLE
+        status = Status.NUMERICAL_ERROR if problem.separated(k, sp) and not model else Status.INFEASIBLE
         if status is Status.NUMERICAL_ERROR:
             reason = "a separated manoeuvre exists (returned) but no NLP solve converged from it"
+        elif model:
+            reason += " (recovery motion of the instantaneous model)"
         return _resolution(problem, status, reason, k, sp, float(nlp.objective(
             nlp.decision(wrap_pi(k - course0), sp), problem.parameters(tried[0].sides))), stats, tried)
-    objective, k, sp, res, sides = best
-    return _resolution(problem, Status.OPTIMAL, "", k, sp, objective, stats, tried,
-                       {"sides": sides, "lam_g": res.lam_g, "lam_x": res.lam_x, "structure": problem.structure})
+    objective, motion, res, sides, setup = best
+    warm = {"key": (sides, setup.key), "lam_g": res.lam_g, "lam_x": res.lam_x}
+    if model:
+        return _dynamic_resolution(problem, motion, objective, stats, tried, warm)
+    k, sp = motion
+    return _resolution(problem, Status.OPTIMAL, "", k, sp, objective, stats, tried, warm)
+
+
+def _dynamic_resolution(problem, motion, objective, stats, alternatives, warm) -> Resolution:
+    """The Resolution of a dynamic answer; separations from the independent flight simulation."""
+    from .dynamic_problem import LAW_NAMES
+
+    enc = problem.encounter
+    manoeuvres = []
+    for i, u in enumerate(enc.uavs):
+        theta = float(motion["theta"][i])
+        course = u.course_deg if theta == 0.0 else float((u.course_deg + math.degrees(theta)) % 360.0)
+        manoeuvres.append(Manoeuvre(u.name, course, float(motion["v_e"][i]), float(motion["t_turn"][i]),
+                                    float(motion["t_brake"][i]), LAW_NAMES[motion["laws"][i]],
+                                    float(motion["t_exit"][i]), float(wrap_pm180_deg(math.degrees(theta)))))
+    names = problem.names
+    plan = Resolution(Status.OPTIMAL, "", enc, tuple(manoeuvres), (), dict(zip(names, motion["time_loss"].tolist())),
+                      float(objective), stats, tuple(alternatives), problem.speed_bounds,
+                      problem.limits.max_course_change_deg, (), warm, dict(zip(names, motion["offset"].tolist())),
+                      True)
+    flown = plan.verify()
+    pairs = len(problem.structure.pairs)
+    return dataclasses.replace(plan, separations=flown.separations[:pairs], zone_clearances=flown.separations[pairs:])
 
 
 class _Search:
-    """The enumeration of discrete choices: one NLP solve per (passing sides, course windows)."""
+    """The enumeration of discrete choices: one NLP solve per (passing sides, course windows, ...).
+
+    This class solves the instantaneous model; :class:`_DynamicSearch` the dynamic one. They differ
+    only in how a start becomes an NLP solve (:meth:`prepare`) and how an answer is read and checked
+    (:meth:`read`).
+    """
 
     def __init__(self, problem: _Problem, nlp, backend, warm: dict) -> None:
         self.problem, self.nlp, self.backend, self.warm = problem, nlp, backend, warm
@@ -388,7 +430,7 @@ class _Search:
 
     def run(self, starts):
         """Every start, both sides of the worst pair, and the recovery if nothing separated came out;
-        returns the cheapest separated answer ``(objective, k, speed, result, sides)`` or None."""
+        returns the cheapest separated answer ``(objective, motion, result, sides, setup)`` or None."""
         problem = self.problem
         for start in starts:
             self.attempt(*start)
@@ -397,44 +439,101 @@ class _Search:
             if not any(alt.sides[worst] == side for alt in self.tried):
                 label, theta, speed, forced, _ = starts[0]
                 self.attempt(f"{label}, worst pair forced to side {side}", theta, speed, {**forced, worst: side}, False)
-        if not self.answers:  # the recovery search may still find a separated motion: solve from it
-            self.recovery = _recovery(problem, self.nlp, self.boxes)
-            k, sp, _ = self.recovery
-            if problem.separated(k, sp):
-                self.attempt("recovery", wrap_pi(k - problem.course0), sp, {}, True)
+        if not self.answers:
+            self.rescue(starts)
         return min(self.answers, key=lambda a: a[0]) if self.answers else None
 
-    def attempt(self, label, theta, speed, forced, distinct) -> None:
-        """Solve one discrete choice (passing sides, course windows) from one start.
+    def rescue(self, starts) -> None:
+        """The recovery search (max-min separation) may still find a separated motion: solve from it."""
+        problem = self.problem
+        self.recovery = _recovery(problem, self.nlp, self.boxes)
+        k, sp, _ = self.recovery
+        if problem.separated(k, sp):
+            self.attempt("recovery", wrap_pi(k - problem.course0), sp, {}, True)
+
+    def attempt(self, label, theta, speed, forced, distinct, laws=None) -> None:
+        """Solve one discrete choice from one start.
 
         Each pair passes on the side its start is beyond, except pairs whose side the start was
         made for (``forced``: row index -> side). A choice already solved is skipped unless the
         start is ``distinct`` (a different local optimum of the same choice).
         """
-        problem, nlp = self.problem, self.nlp
+        problem = self.problem
         sides = tuple(forced.get(q, side) for q, side in enumerate(problem.sides_at(theta, speed)))
-        lbx, ubx, windows = problem.bounds_for(theta)
-        key = (sides, windows) + ((tuple(np.round(theta, 9)), tuple(np.round(speed, 9))) if distinct else ())
+        setup = self.prepare(theta, speed, sides, laws)
+        key = (sides, setup.key) + ((tuple(np.round(theta, 9)), tuple(np.round(speed, 9))) if distinct else ())
         if key in self.seen:
             return
         self.seen.add(key)
-        x0 = np.clip(nlp.decision(theta, speed), lbx, ubx)
-        f0 = float(nlp.objective(x0, problem.parameters(sides)))
-        p = problem.parameters(sides, f0 if f0 > OBJECTIVE_FLOOR else 1.0)
-        mult = self.warm if self.warm.get("sides") == sides else {}
-        res = self.backend(nlp, x0, p, lbx, ubx, 0.0, mult.get("lam_g"), mult.get("lam_x"))
+        mult = self.warm if self.warm.get("key") == (sides, setup.key) else {}
+        res = self.backend(setup.nlp, setup.x0, setup.p, setup.lbx, setup.ubx, 0.0, mult.get("lam_g"),
+                           mult.get("lam_x"))
         self.iterations += res.iterations
         self.solve_time += res.solve_time
         # bounds are exact: a solver's answer an ulp outside (IPOPT's -1e-17 for a full stop) is rounding
-        x = np.clip(res.x, lbx, ubx)
-        self.boxes += [(x0, lbx, ubx), (x, lbx, ubx)]
-        k, sp = problem.snapped(*nlp.unpack(x, problem.speed0))
+        x = np.clip(res.x, setup.lbx, setup.ubx)
+        ok, motion = self.read(setup, x)
         status = res.status
-        if status is Status.OPTIMAL and not problem.separated(k, sp):
+        if status is Status.OPTIMAL and not ok:
             status = Status.NUMERICAL_ERROR  # the solver's word is not the evidence
         self.tried.append(Alternative(label, sides, res.objective, status))
         if status is Status.OPTIMAL:
-            self.answers.append((res.objective, k, sp, res, sides))
+            self.answers.append((res.objective, motion, res, sides, setup))
+
+    def prepare(self, theta, speed, sides, laws) -> SolveSetup:
+        problem, nlp = self.problem, self.nlp
+        lbx, ubx, windows = problem.bounds_for(theta)
+        x0 = np.clip(nlp.decision(theta, speed), lbx, ubx)
+        f0 = float(nlp.objective(x0, problem.parameters(sides)))
+        p = problem.parameters(sides, f0 if f0 > OBJECTIVE_FLOOR else 1.0)
+        return SolveSetup(nlp, x0, p, lbx, ubx, (problem.structure, windows))
+
+    def read(self, setup: SolveSetup, x):
+        """``(separated, (courses, speeds))``, checked by the closest-approach formula."""
+        self.boxes += [(setup.x0, setup.lbx, setup.ubx), (x, setup.lbx, setup.ubx)]
+        k, sp = self.problem.snapped(*self.nlp.unpack(x, self.problem.speed0))
+        return self.problem.separated(k, sp), (k, sp)
+
+
+class _DynamicSearch(_Search):
+    """The same enumeration on the dynamic model (:mod:`.dynamic_problem`), plus the braking modes."""
+
+    def __init__(self, problem: _Problem, nlp, backend, warm: dict, model: DynamicModel) -> None:
+        super().__init__(problem, nlp, backend, warm)
+        self.model = model
+
+    def run(self, starts):
+        best = super().run(starts)
+        if best is not None:  # every braking mode of the UAVs that brake, at the best answer's sides
+            _, motion, _, sides, setup = best
+            braking = [i for i, law in enumerate(setup.laws) if law in ("active", "passive")]
+            theta = motion["theta"]
+            speed = np.maximum(motion["v_e"], PASSIVE_FLOOR * self.problem.speed0)
+            for modes in itertools.product(("active", "passive"), repeat=len(braking)):
+                laws = list(setup.laws)
+                for i, mode in zip(braking, modes):
+                    laws[i] = mode
+                if tuple(laws) != setup.laws:
+                    self.attempt(f"braking {', '.join(modes)}", theta, speed, dict(enumerate(sides)), False, laws)
+            best = min(self.answers, key=lambda a: a[0])
+        return best
+
+    def rescue(self, starts) -> None:
+        """The recovery motion of the instantaneous model (no dynamic re-solve)."""
+        for _, theta, speed, _, _ in starts:
+            lbx, ubx, _ = self.problem.bounds_for(theta)
+            self.boxes.append((np.clip(self.nlp.decision(theta, speed), lbx, ubx), lbx, ubx))
+        self.recovery = _recovery(self.problem, self.nlp, self.boxes)
+
+    def prepare(self, theta, speed, sides, laws) -> SolveSetup:
+        return self.model.setup(theta, speed, sides, laws)
+
+    def read(self, setup: SolveSetup, x):
+        """``(feasible, commands)``; values within rounding of a bound (onsets at 0) are put on it."""
+        for bound in (setup.lbx, setup.ubx):
+            near = np.isfinite(bound) & (np.abs(x - bound) <= STOP_TOL * np.maximum(1.0, np.abs(bound)))
+            x = np.where(near, bound, x)
+        return self.model.feasible(setup, x), self.model.motion(setup, x)
 
 
 def _recovery(problem: _Problem, nlp, boxes) -> tuple[np.ndarray, np.ndarray, str]:

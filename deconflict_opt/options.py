@@ -15,10 +15,12 @@ from .errors import InvalidInputError, InvalidTypeError
 class Weights:
     """Objective weights.
 
-    The objective is ``Σ_i (1 / r_i) [course θ_i² + speed (ΔV_i / s_i)²]`` with ``θ_i`` the
+    The objective is ``Σ_i (1 / r_i) [course θ_i² + speed (ΔV_i / s_i)² + time Δ_i²]`` with ``θ_i`` the
     course change in radians, ``ΔV_i`` the speed change, ``s_i`` = ``speed_scale`` (m/s) or, when
     it is None, UAV i's programme speed (at least 0.01 m/s; the term is the relative speed change), and ``r_i``
     the UAV's responsibility (default 1; a UAV with responsibility 2 manoeuvres "twice as cheaply").
+    ``Δ_i`` is the time loss in seconds (:mod:`deconflict_opt.dynamics`): the dynamic model only, since
+    instantaneous manoeuvres hold their evasion motion and have no exit section.
 
     Attributes
     ----------
@@ -28,6 +30,9 @@ class Weights:
         Weight per squared (scaled) speed change (>= 0).
     speed_scale : float or None
         m/s; None for relative speed changes.
+    time : float
+        Weight per s² of time loss (>= 0; with the default a 10 s loss costs 0.01, as much as a
+        course change of 0.1 rad = 5.7°).
     responsibility : mapping of UAV name to float
         Who should manoeuvre more (> 0; UAVs not named have 1).
     """
@@ -35,11 +40,13 @@ class Weights:
     course: float = 1.0
     speed: float = 1.0
     speed_scale: float | None = None
+    time: float = 1e-4
     responsibility: Mapping[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "course", _checks.non_negative("Weights.course", self.course))
         object.__setattr__(self, "speed", _checks.non_negative("Weights.speed", self.speed))
+        object.__setattr__(self, "time", _checks.non_negative("Weights.time", self.time))
         if self.course == 0.0 and self.speed == 0.0:
             raise InvalidInputError("Weights: course and speed weights are both 0 (nothing to minimise)")
         if self.speed_scale is not None:

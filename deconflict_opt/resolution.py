@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -14,6 +15,9 @@ from .status import Status
 
 VERIFY_RTOL = 1e-9
 """``verify`` accepts a pair at ``d_min (1 - VERIFY_RTOL)``: optima lie exactly on the boundary."""
+VERIFY_RTOL_DYNAMIC = 1e-6
+"""The same for dynamic manoeuvres, whose flown and planned motions agree to ~1e-8 relative (the plan's
+quadrature and settling cut-off, the simulation's integration tolerance)."""
 VERIFY_SAMPLES = 4001
 """Samples per pair over its closest-approach window before the local polish."""
 
@@ -139,6 +143,11 @@ class Resolution:
     max_course_change_deg : float
     zone_clearances : tuple of PairSeparation
         Per UAV and keep-out zone (``second`` is the zone's name), the closest approach to its centre.
+    offset : mapping of UAV name to metres
+        Cross-track offset of the track flown after the exit section (dynamic model; positive right).
+    dynamic : bool
+        Whether the manoeuvre is the dynamic one (turn rates, braking laws, exit section) rather than
+        instantaneous changes at t = 0.
     """
 
     status: Status
@@ -154,14 +163,24 @@ class Resolution:
     max_course_change_deg: float
     zone_clearances: tuple[PairSeparation, ...] = ()
     warm: dict = field(default_factory=dict, repr=False, compare=False)
+    offset: Mapping[str, float] = field(default_factory=dict)
+    dynamic: bool = False
 
     def manoeuvre(self, uav: str) -> Manoeuvre:
         """The manoeuvre of one UAV, by name."""
         return self.manoeuvres[self.encounter.index(uav)]
 
     def trajectory(self, t) -> Trajectory:
-        """Positions, courses and speeds at times ``t >= 0`` (s), manoeuvres taking effect at t = 0."""
+        """Positions, courses and speeds at times ``t >= 0`` (s).
+
+        Instantaneous manoeuvres take effect at t = 0; dynamic ones are flown by the independent fine
+        simulation (:mod:`deconflict_opt.simulation`).
+        """
         t = np.atleast_1d(np.asarray(t, dtype=float))
+        if self.dynamic:
+            states = [f.state(t) for f in self._flights]
+            x, y, k, _, v = (np.array([s[j] for s in states]) for j in range(5))
+            return Trajectory(t, x, y, np.degrees(k) % 360.0, v)
         k = np.radians([m.course_deg for m in self.manoeuvres])[:, None]
         v = np.array([m.speed for m in self.manoeuvres])[:, None]
         x0 = np.array([u.x for u in self.encounter.uavs])[:, None]
@@ -169,6 +188,21 @@ class Resolution:
         ones = np.ones_like(t)[None, :]
         return Trajectory(t, x0 + v * np.sin(k) * t, y0 + v * np.cos(k) * t,
                           np.degrees(k) * ones, v * ones)
+
+    @property
+    def _rtol(self) -> float:
+        return VERIFY_RTOL_DYNAMIC if self.dynamic else VERIFY_RTOL
+
+    @cached_property
+    def _flights(self):
+        from .simulation import fly
+
+        return [fly(u, m) for u, m in zip(self.encounter.uavs, self.manoeuvres)]
+
+    @property
+    def horizon(self) -> float:
+        """Time (s) after which every UAV flies straight (0 for instantaneous manoeuvres)."""
+        return max((f.horizon for f in self._flights), default=0.0) if self.dynamic else 0.0
 
     def verify(self) -> Verification:
         """Fly the manoeuvre by dense time sampling and report the true separations and limits.
@@ -188,7 +222,7 @@ class Resolution:
                 d, t = self._closest_sampled(dist, self._window(a, b))
                 seps.append(PairSeparation(names[a], names[b], d, t))
         violations = [f"{s.first}-{s.second}: separation {s.distance:.6g} m < d_min {d_min:.6g} m"
-                      for s in seps if s.distance < d_min * (1.0 - VERIFY_RTOL)]
+                      for s in seps if s.distance < d_min * (1.0 - self._rtol)]
         for zone in self.encounter.zones:
             for i, u in enumerate(self.encounter.uavs):
                 def to_centre(s, i=i, zone=zone):
@@ -196,7 +230,7 @@ class Resolution:
                     return np.hypot(tr.x[i] - zone.x, tr.y[i] - zone.y)
                 d, t = self._closest_sampled(to_centre, self._zone_window(i, zone))
                 seps.append(PairSeparation(u.name, zone.name, d, t))
-                if d < zone.radius * (1.0 - VERIFY_RTOL):
+                if d < zone.radius * (1.0 - self._rtol):
                     violations.append(f"{u.name}: {d:.6g} m from the centre of keep-out zone {zone.name} "
                                       f"(radius {zone.radius:.6g} m)")
         for m, u in zip(self.manoeuvres, self.encounter.uavs):
@@ -207,6 +241,8 @@ class Resolution:
         for m, (lo, hi) in zip(self.manoeuvres, self.speed_bounds):
             if not lo * (1 - 1e-12) <= m.speed <= hi * (1 + 1e-12):
                 violations.append(f"{m.uav}: speed {m.speed:.6g} m/s outside [{lo:.6g}, {hi:.6g}]")
+        if self.dynamic:
+            violations += self._flown_speed_violations()
             forbidden = self.encounter.forbidden_courses(m.uav)
             if m.course_change_deg != 0.0 and arcs_contain(forbidden, m.course_deg, tol_deg=-1e-9):
                 violations.append(f"{m.uav}: course {m.course_deg:.6g}° inside a forbidden sector {forbidden}")
@@ -232,11 +268,24 @@ class Resolution:
                 best_t, best_d = r.x, r.fun
         return float(best_d), float(best_t)
 
-    def _velocity(self, i: int) -> np.ndarray:
-        """Velocity (east, north) of UAV i after its manoeuvre."""
-        m = self.manoeuvres[i]
-        k = math.radians(m.course_deg)
-        return m.speed * np.array([math.sin(k), math.cos(k)])
+    def _flown_speed_violations(self) -> list[str]:
+        """Speeds outside the vehicle's range anywhere on the flown trajectory."""
+        t = np.linspace(0.0, self.horizon + 1.0, VERIFY_SAMPLES)
+        speeds = self.trajectory(t).speed
+        out = []
+        for u, v in zip(self.encounter.uavs, speeds):
+            lo, hi = u.vehicle.min_speed, u.vehicle.max_speed
+            if v.min() < lo * (1 - 1e-9) - 1e-12 or v.max() > hi * (1 + 1e-9):
+                out.append(f"{u.name}: flown speed between {v.min():.6g} and {v.max():.6g} m/s, outside the "
+                           f"vehicle's [{lo:.6g}, {hi:.6g}]")
+        return out
+
+    def _state_after(self, i: int, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Position and velocity of UAV i at time t (straight motion from then on)."""
+        tr = self.trajectory(t)
+        k = math.radians(float(tr.course_deg[i, 0]))
+        return (np.array([tr.x[i, 0], tr.y[i, 0]]),
+                float(tr.speed[i, 0]) * np.array([math.sin(k), math.cos(k)]))
 
     @staticmethod
     def _cpa_window(r: np.ndarray, u: np.ndarray) -> float:
@@ -246,10 +295,12 @@ class Resolution:
 
     def _zone_window(self, i: int, zone) -> float:
         """A time window containing UAV i's closest approach to a zone centre."""
-        u = self.encounter.uavs[i]
-        return self._cpa_window(np.array([zone.x - u.x, zone.y - u.y]), -self._velocity(i))
+        t0 = self.horizon
+        p, v = self._state_after(i, t0)
+        return t0 + self._cpa_window(np.array([zone.x, zone.y]) - p, -v)
 
     def _window(self, a: int, b: int) -> float:
-        """A time window that contains the pair's closest approach (straight lines after t = 0)."""
-        ua, ub = self.encounter.uavs[a], self.encounter.uavs[b]
-        return self._cpa_window(np.array([ub.x - ua.x, ub.y - ua.y]), self._velocity(b) - self._velocity(a))
+        """A time window that contains the pair's closest approach (straight lines after the horizon)."""
+        t0 = self.horizon
+        (pa, va), (pb, vb) = self._state_after(a, t0), self._state_after(b, t0)
+        return t0 + self._cpa_window(pb - pa, vb - va)

@@ -25,11 +25,13 @@ from . import BackendResult
 MAX_ITER = 100
 STEP_TOL = 1e-10          # converged when the step (relative to 1 + |x|) is below this ...
 FEAS_TOL = 1e-9           # ... and the constraints are violated by less than this (m/s)
+ROUNDING_STEP = 1e-8      # ... or the line search cannot improve on a step this small (rounding noise)
 EIG_FLOOR = 1e-8          # smallest Hessian eigenvalue, relative to the largest (and to 1)
 ELASTIC = 1e3             # price of a unit of elastic slack, relative to 1 + |∇f|
 ELASTIC_PATIENCE = 5      # elastic steps in a row before the choice of sides is declared infeasible
-QP_OPTIONS = {"osqp": dict(eps_abs=1e-10, eps_rel=1e-10, polishing=True, max_iter=100000, verbose=False)}
+QP_OPTIONS = {"osqp": dict(eps_abs=1e-10, eps_rel=1e-10, polishing=True, max_iter=4000, verbose=False)}
 SPARSE = {"osqp"}
+FALLBACK = "daqp"
 """Back-ends that take sparse matrices (qpsolvers would convert, with a warning, on every call)."""
 """Tight tolerances for OSQP (ADMM): its defaults (1e-3) would stall the outer iteration."""
 
@@ -49,7 +51,17 @@ def _positive_definite(h: np.ndarray) -> np.ndarray:
 
 
 def _qp(qpsolvers, P, q, G, h, lb, ub, solver):
-    """One QP through qpsolvers; None when the back-end finds no solution or fails outright."""
+    """One QP through qpsolvers; None when the back-end finds no solution or fails outright.
+
+    When OSQP (ADMM) does not reach its tolerance on a small, ill-conditioned subproblem, the
+    subproblem is solved again by the active-set solver daqp (a dependency)."""
+    sol = _qp_once(qpsolvers, P, q, G, h, lb, ub, solver)
+    if sol is None and solver == "osqp" and FALLBACK in qpsolvers.available_solvers:
+        sol = _qp_once(qpsolvers, P, q, G, h, lb, ub, FALLBACK)
+    return sol
+
+
+def _qp_once(qpsolvers, P, q, G, h, lb, ub, solver):
     if solver in SPARSE:
         P, G = sparse.csc_matrix(P), sparse.csc_matrix(G)
     problem = qpsolvers.Problem(P, q, G, h, None, None, lb, ub)
@@ -102,6 +114,9 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
     for k in range(MAX_ITER):
         f, grad, g, jac, hess = (np.array(a, dtype=float) for a in nlp.derivatives(x, p, lam))
         grad, g = grad.ravel(), g.ravel()
+        if not all(np.all(np.isfinite(a)) for a in (f, grad, g, jac, hess)):
+            status, reason, it = Status.NUMERICAL_ERROR, "non-finite derivatives", k
+            break
         jac = jac.reshape(m, x.size)
         step = _qp_step(qpsolvers, _positive_definite(hess.reshape(x.size, x.size)), grad, g, jac, ubg,
                         lbx - x, ubx - x, qp_solver)
@@ -125,6 +140,10 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
         alpha = 1.0
         while merit(x + alpha * d) > phi0 + 1e-4 * alpha * min(slope, 0.0) and alpha > 1e-10:
             alpha *= 0.5
+        if alpha <= 1e-10 and np.max(np.abs(d)) <= ROUNDING_STEP * (1.0 + np.max(np.abs(x))) and violation <= FEAS_TOL:
+            lam = lam_qp  # no descent left along a step at the level of the functions' rounding
+            status, reason, it = Status.OPTIMAL, "converged (step at rounding level)", k
+            break
         x = np.clip(x + alpha * d, lbx, ubx)
         lam = (1.0 - alpha) * lam + alpha * lam_qp
     g = np.array(nlp.constraints(x, p)).ravel()

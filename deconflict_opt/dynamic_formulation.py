@@ -1,0 +1,219 @@
+"""The dynamic manoeuvre as a nonlinear program, built once per structure (see :mod:`.dynamics`).
+
+Decision variables, per UAV that manoeuvres: course change ``θ`` and turn onset ``t_k`` (if it may
+turn), evasion speed ``V_e`` and braking onset ``t_b`` (if it may change speed), exit time ``X``.
+The braking mode and the turn direction are part of the structure and the bounds: they are enumerated.
+
+Separation ``D >= d`` holds **in continuous time** over the whole horizon, split into four phases:
+
+1. *Entry window* ``[0, T1]``, ``T1`` the end of the last entry transient (settled turns included):
+   ``N + 1`` equally spaced samples ``t_k`` (spacing ``h``) with the proven dip bound below.
+2. *Evasion legs* from ``T1``: every UAV flies straight; the pair's relative velocity stays outside the
+   collision cone taken at the relative position at ``T1`` (exact for the straight lines, as in the
+   instantaneous model; the evasion legs are held clear on their whole length).
+3. *Exit window* ``[X_lo, T2]`` from the first exit to the end of the last exit transient: samples as in 1.
+   Every exit comes after every entry transient (``X_i >= T1``).
+4. *Final legs* from ``T2``: programme courses and speeds, the collision cone at ``T2``.
+
+**Dip bound.** Let ``f(t) = |r(t)|²`` with ``|ṙ| <= V̄`` and ``|r̈| <= Ā`` on a sample interval of
+length ``h``. Then ``f'' = 2(|ṙ|² + r·r̈) <= 2(V̄² + R Ā)`` with ``R`` the largest ``|r|`` on the
+interval, ``R <= |r(t_k)| + 1.5 V̄ h`` for either end ``t_k``; and a function with ``f'' <= F`` lies above
+its chord minus ``F h²/8``. Hence if every sample satisfies
+
+    f(t_k) >= d² + (V̄² + (|r(t_k)| + 1.5 V̄ h) Ā) h² / 4,
+
+then ``|r(t)| >= d`` for all t in the window. ``V̄`` is the sum of the two UAVs' largest speeds and
+``Ā`` the sum of their largest accelerations (turn ``V ω`` plus braking or the acceleration limit),
+both from the vehicle parameters (:func:`motion_bounds`). The bound is conservative where a pair is
+close *during* a transient (the usual case has the transients far from the closest approach).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .dynamics import Motion, MotionKind
+from .formulation import CompiledNLP
+
+UAV_PARAMETERS = ("x0", "y0", "k0", "v0", "omega", "tau", "kdrag", "v_p", "accel", "sigma",
+                  "wk", "wv", "wt", "vbar", "abar")
+ROW_PARAMETERS = ("d", "zx", "zy", "side_e", "side_f")
+WINDOW_VARIABLES = ((-1, "t1"), (-1, "x_lo"), (-1, "t2"))
+"""The windows' ends, decision variables too: any ``T1 >= every entry end``, ``T1 <= X_lo <= every exit``
+and ``T2 >= every exit end`` make the four phases cover the horizon, and the constraints stay smooth
+(a min or max over the UAVs would not be)."""
+WINDOW_NUDGE = 1e-8
+"""Weight of the windows' scaled lengths in what the solvers minimise (they are flat directions)."""
+SAMPLES = 12
+"""Sample intervals per transient window."""
+
+
+@dataclass(frozen=True)
+class DynamicStructure:
+    """What the compiled NLP depends on: each UAV's motion kind (None: it flies its programme),
+    the number of keep-out zones and of sample intervals per window, and whether the entry window is
+    sampled (else the entry transients must end by a time ``T_cap`` before which no pair can close to
+    ``d``: ``T_cap = min (D(0) - d) / V̄`` over the rows, a parameter)."""
+
+    kinds: tuple[MotionKind | None, ...]
+    zones: int = 0
+    samples: int = SAMPLES
+    entry_samples: bool = True
+
+    @property
+    def n(self) -> int:
+        return len(self.kinds)
+
+    @property
+    def pairs(self) -> tuple[tuple[int, int], ...]:
+        return tuple((a, b) for a in range(self.n) for b in range(a + 1, self.n))
+
+    @property
+    def rows(self) -> tuple[tuple[int, int], ...]:
+        """Pairs, then (UAV, -1) for every zone and UAV, as in the instantaneous structure."""
+        return self.pairs + tuple((i, -1) for _ in range(self.zones) for i in range(self.n))
+
+    @property
+    def variables(self) -> tuple[tuple[int, str], ...]:
+        """(UAV, name) of each decision variable, in order."""
+        out = []
+        for i, kind in enumerate(self.kinds):
+            if kind is None:
+                continue
+            if kind.turns:
+                out += [(i, "theta"), (i, "t_turn")]
+            if kind.speed_law != "hold":
+                out += [(i, "v_e"), (i, "t_brake")]
+            out.append((i, "t_exit"))
+        return tuple(out) + WINDOW_VARIABLES
+
+    @property
+    def n_vars(self) -> int:
+        return len(self.variables)
+
+    @property
+    def moving(self) -> tuple[int, ...]:
+        return tuple(i for i, k in enumerate(self.kinds) if k is not None)
+
+
+class DynamicNLP(CompiledNLP):
+    """Objective (course, speed and time-loss terms), ordering, sampled and cone separation constraints."""
+
+    def __init__(self, structure: DynamicStructure) -> None:
+        self.structure = s = structure
+        n, rows = s.n, s.rows
+        x = ca.SX.sym("x", s.n_vars)
+        p = ca.SX.sym("p", len(UAV_PARAMETERS) * n + len(ROW_PARAMETERS) * len(rows) + s.n_vars + 2)
+        par = [{name: p[j * n + i] for j, name in enumerate(UAV_PARAMETERS)} for i in range(n)]
+        base = len(UAV_PARAMETERS) * n
+        row_par = [{name: p[base + j * len(rows) + q] for j, name in enumerate(ROW_PARAMETERS)}
+                   for q in range(len(rows))]
+        # the solver's variables are scaled (courses in rad, speeds and times over their scales: p[-2-n_vars:-2])
+        scale = p[p.numel() - 2 - s.n_vars:p.numel() - 2]
+        var = {key: x[k] * scale[k] for k, key in enumerate(s.variables)}
+        motions = [self._motion(kind, par[i], var, i) for i, kind in enumerate(s.kinds)]
+        moving = [motions[i] for i in s.moving]
+        t1, x_lo, t2 = (var[key] for key in WINDOW_VARIABLES)
+        f = 0.0
+        for i in s.moving:
+            m, q = motions[i], par[i]
+            f += q["wk"] * m.theta ** 2 + q["wv"] * (m.v_e - q["v0"]) ** 2 + q["wt"] * m.time_loss() ** 2
+        order = [m.entry_end - t1 for m in moving] + [x_lo - m.t_exit for m in moving]
+        order += [m.exit_end - t2 for m in moving] + [t1 - x_lo] + ([] if s.entry_samples else [t1 - p[-2]])
+        sep = []
+        for window, position in (((0.0, t1), "entry"), ((x_lo, t2), "exit")):
+            lo, hi = window
+            h = (hi - lo) / s.samples
+            for k in range(s.samples + 1 if position == "exit" or s.entry_samples else 0):
+                t = lo + h * k
+                at = [self._at(motions[i], par[i], position, t) for i in range(n)]
+                sep += [self._sampled(at, par, row_par[q], a, b, h) for q, (a, b) in enumerate(rows)]
+            line_time = t1 if position == "entry" else t2
+            sep += [self._cone(motions, par, row_par[q], a, b, line_time, position) for q, (a, b) in enumerate(rows)]
+        g = ca.vertcat(*order, *sep)
+        self.n_order = len(order)
+        report = [ca.vertcat(*[m.time_loss() for m in moving]), ca.vertcat(*[m.offset() for m in moving]),
+                  ca.vertcat(*[m.entry_end for m in moving]), ca.vertcat(*[m.exit_end for m in moving]),
+                  ca.vertcat(*[m.t_exit for m in moving]), ca.vertcat(*[m.evasion_start for m in moving]),
+                  ca.vertcat(*[m.vel_e for m in moving])]
+        self.report = ca.Function("report", [x, p], report, ["x", "p"],
+                                  ["time_loss", "offset", "entry_end", "exit_end", "exit", "evasion_start",
+                                   "evasion_velocity"])
+        # windows no longer than needed: a nudge of 1e-8 (the solvers see f ~ 1) on their scaled lengths
+        windows = x[s.n_vars - 3:]
+        self._compile(x, p, f, p[-1], g, WINDOW_NUDGE * (windows[0] + windows[2] - windows[1]))
+
+    @staticmethod
+    def _motion(kind, par, var, i):
+        if kind is None:
+            return None
+        return Motion(kind, par, var.get((i, "theta"), 0.0), var.get((i, "t_turn"), 0.0),
+                      var.get((i, "v_e"), par["v0"]), var.get((i, "t_brake"), 0.0), var[(i, "t_exit")])
+
+    @staticmethod
+    def _at(motion, par, phase, t):
+        """Position of a UAV at time t of a window (the programme line for a UAV that holds)."""
+        if motion is None:
+            return ca.vertcat(par["x0"], par["y0"]) + par["v0"] * ca.vertcat(ca.sin(par["k0"]), ca.cos(par["k0"])) * t
+        return motion.entry_position(t) if phase == "entry" else motion.exit_position(t)
+
+    @staticmethod
+    def _sampled(at, par, row, a, b, h):
+        """Sampled separation with the dip bound (module docstring), in units of d²."""
+        r = (at[b] if b >= 0 else ca.vertcat(row["zx"], row["zy"])) - at[a]
+        vbar = par[a]["vbar"] + (par[b]["vbar"] if b >= 0 else 0.0)
+        abar = par[a]["abar"] + (par[b]["abar"] if b >= 0 else 0.0)
+        f = ca.dot(r, r)
+        dip = (vbar ** 2 + (ca.sqrt(f + 1e-12) + 1.5 * vbar * h) * abar) * h ** 2 / 4.0
+        d2 = row["d"] ** 2
+        return (d2 + dip - f) / d2
+
+    @staticmethod
+    def _cone(motions, par, row, a, b, t, phase):
+        """Collision-cone margin of the straight legs from time t on the row's side (<= 0 is clear)."""
+        def line(i):
+            m = motions[i]
+            if m is None:
+                v = par[i]["v0"] * ca.vertcat(ca.sin(par[i]["k0"]), ca.cos(par[i]["k0"]))
+                return ca.vertcat(par[i]["x0"], par[i]["y0"]) + v * t, v
+            start, v = (m.evasion_start, m.vel_e) if phase == "entry" else (m.final_start, m.vel0)
+            return start + v * t, v
+
+        pa, va = line(a)
+        pb, vb = line(b) if b >= 0 else (ca.vertcat(row["zx"], row["zy"]), ca.SX.zeros(2))
+        r, w, d = pb - pa, va - vb, row["d"]
+        side = row["side_e"] if phase == "entry" else row["side_f"]
+        f = ca.dot(r, r)
+        root = ca.sqrt(ca.fmax(f - d * d, 1e-9 * d * d))  # clamped off 0: no infinite slope
+        margin = side * (w[0] * (r[1] * root + side * r[0] * d) - w[1] * (r[0] * root - side * r[1] * d))
+        vbar = par[a]["vbar"] + (par[b]["vbar"] if b >= 0 else 0.0)
+        return margin / (f * vbar)
+
+    def pack(self, uav: dict[str, np.ndarray], rows: dict[str, np.ndarray], scale: np.ndarray, entry_cap: float,
+             objective_scale: float) -> np.ndarray:
+        """Parameter vector from per-UAV arrays (:data:`UAV_PARAMETERS`), per-row arrays, the scales of
+        the decision variables (physical = scaled × scale), ``T_cap`` and the objective's scale."""
+        return np.concatenate([np.concatenate([np.asarray(uav[k], dtype=float) for k in UAV_PARAMETERS]),
+                               np.concatenate([np.asarray(rows[k], dtype=float) for k in ROW_PARAMETERS]),
+                               np.asarray(scale, dtype=float), [entry_cap, objective_scale]])
+
+
+def _fold(op, items):
+    out = items[0]
+    for item in items[1:]:
+        out = op(out, item)
+    return out
+
+
+_BUILT: dict[DynamicStructure, DynamicNLP] = {}
+
+
+def dynamic_nlp_for(structure: DynamicStructure) -> tuple[DynamicNLP, bool]:
+    """The compiled NLP of a structure, built on first use in this process; ``(nlp, built_now)``."""
+    if structure in _BUILT:
+        return _BUILT[structure], False
+    nlp = _BUILT[structure] = DynamicNLP(structure)
+    return nlp, True

@@ -1,0 +1,215 @@
+"""One encounter in the dynamic NLP's terms: motion kinds, parameters, bounds and starts.
+
+The optimiser's enumeration (:mod:`.optimiser`) is shared with the instantaneous model: a start is an
+instantaneous motion (a course change and a speed per UAV, from the analytic method), which fixes the
+discrete choices here — each pair's passing side, each UAV's turn direction and course window, its
+speed law (braking mode) — and seeds the continuous variables (onsets at 0, the exit after the evasion
+legs' closest approaches).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import numpy as np
+
+from .dynamic_formulation import DynamicStructure, dynamic_nlp_for
+from .dynamics import PASSIVE_FLOOR, SETTLE_LAGS, MotionKind, transient_duration
+from .errors import InvalidInputError
+from .formulation import SolveSetup
+from .options import Weights
+
+FEAS_TOL = 1e-9
+"""Largest accepted constraint value (constraints are dimensionless: units of d² or relative speed)."""
+SPEED_TOL = 1e-9
+"""Relative speed change below which a start keeps the programme speed (speed law "hold")."""
+ENTRY_CAP_SHARE = 0.8
+"""The entry window is left unsampled when a start's entry transients take at most this share of the
+time before which no pair can close to d (their bound in the NLP is that whole time)."""
+LAW_NAMES = {"hold": "none", "active": "active", "passive": "passive", "ramp_down": "decel", "ramp_up": "accel"}
+"""Speed law -> the ``Manoeuvre.braking`` label."""
+
+
+def needs_dynamics(encounter) -> bool:
+    """Whether the encounter needs the dynamic model; refuses a mix of ideal and real manoeuvring vehicles."""
+    movers = [u for u in encounter.uavs if u.can_turn or u.can_change_speed]
+    real = [u.name for u in movers if not u.vehicle.is_ideal]
+    if real and len(real) < len(movers):
+        ideal = [u.name for u in movers if u.vehicle.is_ideal]
+        raise InvalidInputError(f"UAVs {ideal} have ideal vehicles and {real} real ones: the dynamic model needs "
+                                "finite dynamics for every UAV that may manoeuvre (or all ideal)")
+    for u in movers if real else []:
+        v = u.vehicle
+        if u.can_turn and not math.isfinite(v.max_turn_rate_deg_s):
+            raise InvalidInputError(f"UAV {u.name!r}: vehicle {v.name!r} has max_turn_rate_deg_s = inf; the dynamic "
+                                    "model needs a finite turn rate for a UAV that may turn")
+        if u.can_change_speed and not math.isfinite(v.max_accel):
+            raise InvalidInputError(f"UAV {u.name!r}: vehicle {v.name!r} has max_accel = inf; the dynamic model "
+                                    "needs a finite acceleration limit for a UAV that may change speed")
+    return bool(real)
+
+
+class DynamicModel:
+    """Builds the dynamic NLP's data for a start, and reads its answers."""
+
+    def __init__(self, problem, weights: Weights) -> None:
+        self.problem = problem
+        self.build_time = 0.0
+        enc = problem.encounter
+        uavs = enc.uavs
+        self.n = len(uavs)
+        r = np.array([weights.responsibility.get(u.name, 1.0) for u in uavs])
+        self.time_weight = weights.time / r
+        self.speed_hi_bound = np.maximum(problem.speed0, problem.speed_hi)
+        self.uav = {name: np.zeros(self.n) for name in ("x0", "y0", "k0", "v0", "omega", "tau", "kdrag", "v_p",
+                                                         "accel", "sigma", "wk", "wv", "wt", "vbar", "abar")}
+        for i, u in enumerate(uavs):
+            v = u.vehicle
+            turns, changes = u.can_turn, u.can_change_speed
+            omega = math.radians(v.max_turn_rate_deg_s) if turns else 1.0
+            vbar = self.speed_hi_bound[i] if changes else u.speed
+            brake = v.braking
+            decel = 0.0
+            if changes:
+                decel = v.max_accel
+                if brake is not None:
+                    decel = max(decel, brake.mu * (u.speed ** 2 + brake.v_p ** 2) / brake.mass)
+            values = dict(x0=u.x, y0=u.y, k0=problem.course0[i], v0=u.speed, omega=omega, tau=v.turn_lag,
+                          kdrag=brake.mu / brake.mass if brake else 1.0, v_p=brake.v_p if brake else 1.0,
+                          accel=v.max_accel if changes else 1.0, sigma=1.0, wk=problem.course_weight[i],
+                          wv=problem.speed_weight[i], wt=self.time_weight[i], vbar=vbar,
+                          abar=(vbar * omega if turns else 0.0) + decel)
+            for name, value in values.items():
+                self.uav[name][i] = value
+        rows = problem.structure.rows
+        zone = [problem.zones[(q - len(problem.structure.pairs)) // self.n] if b < 0 else None
+                for q, (_, b) in enumerate(rows)]
+        rows_d = np.array([z.radius if z else enc.d_min for z in zone])
+        closing = np.array([self.uav["vbar"][a] + (self.uav["vbar"][b] if b >= 0 else 0.0) for a, b in rows])
+        distance = np.array([pair.distance for pair in problem.pair_objects])
+        self.entry_cap = float(np.min((distance - rows_d) / np.maximum(closing, 1e-12)))
+        self.time_scale = float(np.max(distance / np.maximum(closing, 1e-12)))  # time to close the largest gap
+        self.rows = dict(d=np.array([z.radius if z else enc.d_min for z in zone]),
+                         zx=np.array([z.x if z else 0.0 for z in zone]), zy=np.array([z.y if z else 0.0 for z in zone]),
+                         side_e=np.ones(len(rows)), side_f=np.ones(len(rows)))
+
+    def law(self, i: int, speed: float) -> str:
+        """Speed law of UAV i for a start speed: braking (active when it can) down, the limit up."""
+        u = self.problem.encounter.uavs[i]
+        if not u.can_change_speed or abs(speed - u.speed) <= SPEED_TOL * max(1.0, u.speed):
+            return "hold"
+        if speed > u.speed:
+            return "ramp_up"
+        return "active" if u.vehicle.braking is not None else "ramp_down"
+
+    def kinds(self, laws) -> tuple:
+        uavs = self.problem.encounter.uavs
+        return tuple(MotionKind(u.can_turn, u.vehicle.turn_lag > 0.0, law) if u.can_turn or law != "hold" else None
+                     for u, law in zip(uavs, laws))
+
+    def setup(self, theta, speed, sides, laws=None) -> SolveSetup:
+        """NLP, start, parameters and bounds for a start motion, its passing sides and speed laws.
+
+        The solver sees scaled variables (physical / scale): times over the programme's time scale,
+        speeds over each UAV's largest speed, course changes in radians.
+        """
+        problem = self.problem
+        laws = tuple(self.law(i, s) for i, s in enumerate(speed)) if laws is None else tuple(laws)
+        structure = DynamicStructure(self.kinds(laws), len(problem.zones),
+                                     entry_samples=bool(self._entry_duration(theta, speed, laws) > ENTRY_CAP_SHARE * self.entry_cap))
+        t = time.perf_counter()
+        nlp, built = dynamic_nlp_for(structure)
+        self.build_time += time.perf_counter() - t if built else 0.0
+        sigma = np.where(np.asarray(theta) < 0.0, -1.0, 1.0)
+        uav = dict(self.uav, sigma=sigma)
+        bounds = np.array([self._bounds(i, name, theta, speed, sigma, laws) for i, name in structure.variables])
+        scale = np.array([1.0 if name == "theta" else self.uav["vbar"][i] if name == "v_e" else self.time_scale
+                          for i, name in structure.variables])
+        lbx, ubx = bounds[:, 0] / scale, bounds[:, 1] / scale
+        x0 = np.clip(bounds[:, 2] / scale, lbx, ubx)
+        windows = tuple(tuple(b[:2]) for b, (_, name) in zip(bounds, structure.variables) if name == "theta")
+        rows = dict(self.rows, side_e=np.array([1.0 if s == 1 else -1.0 for s in sides]))
+
+        def pack(rows, objective_scale=1.0):
+            return nlp.pack(uav, rows, scale, self.entry_cap, objective_scale)
+
+        x0 = self._exit_guess(nlp, structure, x0, pack(rows))
+        finals = []
+        for side in (1.0, -1.0):  # the final legs' side: the one with the smaller margin at the start
+            g = np.array(nlp.constraints(x0, pack(dict(rows, side_f=np.full(len(rows["d"]), side))))).ravel()
+            finals.append(g[-len(rows["d"]):])
+        rows["side_f"] = np.where(finals[0] <= finals[1], 1.0, -1.0)
+        f0 = float(nlp.objective(x0, pack(rows)))
+        return SolveSetup(nlp, x0, pack(rows, f0 if f0 > 1e-12 else 1.0), lbx, ubx,
+                          (structure, windows, tuple(rows["side_f"])), laws, scale)
+
+    def _entry_duration(self, theta, speed, laws) -> float:
+        """Length of the entry transients of a start with both onsets at 0."""
+        u = self.uav
+        longest = 0.0
+        for i, law in enumerate(laws):
+            turn = abs(theta[i]) / u["omega"][i] + SETTLE_LAGS * u["tau"][i] if self.problem.structure.turn[i] else 0.0
+            brake = float(transient_duration(law, u["v0"][i], speed[i], u["kdrag"][i], u["v_p"][i], u["accel"][i]))
+            longest = max(longest, turn, brake)
+        return longest
+
+    def _bounds(self, i, name, theta, speed, sigma, laws):
+        problem = self.problem
+        if name == "theta":
+            lo, hi, _ = problem.window(i, theta[i])
+            return (max(lo, 0.0), hi, theta[i]) if sigma[i] > 0 else (lo, min(hi, 0.0), theta[i])
+        if name == "v_e":
+            v0, lo, hi = problem.speed0[i], problem.speed_lo[i], problem.speed_hi[i]
+            if laws[i] == "ramp_up":
+                return v0, hi, speed[i]
+            floor = PASSIVE_FLOOR * v0 if laws[i] == "passive" else 0.0
+            return max(lo, floor), min(hi, v0), speed[i]
+        return 0.0, math.inf, 0.0  # onsets, exits and windows (the last two placed by _exit_guess)
+
+    def _exit_guess(self, nlp, structure, x0, p):
+        """Exits after every entry transient and after the evasion legs' closest approaches (plus the
+        entry's length again, for the exit transient); the windows just cover the transients."""
+        exits = [k for k, (_, name) in enumerate(structure.variables) if name == "t_exit"]
+        x = x0.copy()
+        x[exits] = 0.0
+        report = nlp.report(x, p)
+        t1 = float(np.max(np.array(report[2])))
+        later = t1
+        enc = self.problem.encounter
+        pos = np.array([[u.x, u.y] for u in enc.uavs])
+        vel = np.array([[u.speed * math.sin(k), u.speed * math.cos(k)] for u, k in zip(enc.uavs, self.problem.course0)])
+        starts, vels = np.array(report[5]).reshape(-1, 2), np.array(report[6]).reshape(-1, 2)
+        for j, i in enumerate(structure.moving):
+            pos[i], vel[i] = starts[j], vels[j]
+        for a, b in structure.pairs:
+            r, w = pos[b] - pos[a], vel[b] - vel[a]
+            ww = float(w @ w)
+            if ww > 0.0:
+                later = max(later, -float(r @ w) / ww)
+        x[exits] = (later + t1) / self.time_scale
+        t2 = float(np.max(np.array(nlp.report(x, p)[3])))
+        x[-3:] = np.array([t1, (later + t1), t2]) / self.time_scale
+        return x
+
+    def feasible(self, setup: SolveSetup, x) -> bool:
+        """Every constraint holds at x (re-evaluated here: the solver's word is not the evidence)."""
+        g = np.array(setup.nlp.constraints(x, setup.p)).ravel()
+        return bool(np.all(np.isfinite(g))) and float(np.max(g, initial=-1.0)) <= FEAS_TOL
+
+    def motion(self, setup: SolveSetup, x) -> dict:
+        """Per-UAV commands of a decision vector: course change, speed, onsets, exit, law; and the report."""
+        problem, structure = self.problem, setup.nlp.structure
+        out = {name: np.zeros(self.n) for name in ("theta", "t_turn", "t_brake")}
+        out["v_e"] = problem.speed0.copy()
+        out["t_exit"] = np.full(self.n, math.inf)
+        for k, (i, name) in enumerate(structure.variables):
+            if i >= 0:
+                out[name][i] = x[k] * setup.scale[k]
+        report = setup.nlp.report(x, setup.p)
+        moving = structure.moving
+        for key, j in (("time_loss", 0), ("offset", 1)):
+            out[key] = np.zeros(self.n)
+            out[key][list(moving)] = np.array(report[j]).ravel()
+        out["laws"] = setup.laws
+        return out
+
