@@ -107,7 +107,7 @@ class DynamicModel:
         return tuple(MotionKind(u.can_turn, u.vehicle.turn_lag > 0.0, law) if u.can_turn or law != "hold" else None
                      for u, law in zip(uavs, laws))
 
-    def setup(self, theta, speed, sides, laws=None) -> SolveSetup:
+    def setup(self, theta, speed, sides, laws=None, exit_lag: float = 1.0) -> SolveSetup:
         """NLP, start, parameters and bounds for a start motion, its passing sides and speed laws.
 
         The solver sees scaled variables (physical / scale): times over the programme's time scale,
@@ -133,7 +133,7 @@ class DynamicModel:
         def pack(rows, objective_scale=1.0):
             return nlp.pack(uav, rows, scale, self.entry_cap, objective_scale)
 
-        x0 = self._exit_guess(nlp, structure, x0, pack(rows))
+        x0 = self._exit_guess(nlp, structure, x0, pack(rows), exit_lag)
         finals = []
         for side in (1.0, -1.0):  # the final legs' side: the one with the smaller margin at the start
             g = np.array(nlp.constraints(x0, pack(dict(rows, side_f=np.full(len(rows["d"]), side))))).ravel()
@@ -141,7 +141,7 @@ class DynamicModel:
         rows["side_f"] = np.where(finals[0] <= finals[1], 1.0, -1.0)
         f0 = float(nlp.objective(x0, pack(rows)))
         return SolveSetup(nlp, x0, pack(rows, f0 if f0 > 1e-12 else 1.0), lbx, ubx,
-                          (structure, windows, tuple(rows["side_f"])), laws, scale)
+                          (structure, windows, tuple(rows["side_f"]), exit_lag), laws, scale)
 
     def _entry_duration(self, theta, speed, laws) -> float:
         """Length of the entry transients of a start with both onsets at 0."""
@@ -166,9 +166,9 @@ class DynamicModel:
             return max(lo, floor), min(hi, v0), speed[i]
         return 0.0, math.inf, 0.0  # onsets, exits and windows (the last two placed by _exit_guess)
 
-    def _exit_guess(self, nlp, structure, x0, p):
-        """Exits after every entry transient and after the evasion legs' closest approaches (plus the
-        entry's length again, for the exit transient); the windows just cover the transients."""
+    def _exit_guess(self, nlp, structure, x0, p, lag: float):
+        """Exits after every entry transient and after the evasion legs' closest approaches, plus
+        ``lag`` times the entry's length (about the exit's); the windows just cover the transients."""
         exits = [k for k, (_, name) in enumerate(structure.variables) if name == "t_exit"]
         x = x0.copy()
         x[exits] = 0.0
@@ -186,9 +186,9 @@ class DynamicModel:
             ww = float(w @ w)
             if ww > 0.0:
                 later = max(later, -float(r @ w) / ww)
-        x[exits] = (later + t1) / self.time_scale
+        x[exits] = (later + lag * t1) / self.time_scale
         t2 = float(np.max(np.array(nlp.report(x, p)[3])))
-        x[-3:] = np.array([t1, (later + t1), t2]) / self.time_scale
+        x[-3:] = np.array([t1, later + lag * t1, t2]) / self.time_scale
         return x
 
     def feasible(self, setup: SolveSetup, x) -> bool:

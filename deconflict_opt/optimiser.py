@@ -42,6 +42,8 @@ MAX_PAIR_STARTS = 2
 """Dangerous pairs (worst first) whose analytic nearest points seed the enumeration."""
 STOP_TOL = SAME_MOTION_TOL
 """Speeds within this (relative) of a bound sit on it; course changes (rad) within it are zero."""
+EXIT_LAGS = (0.0, 2.0)
+"""Exit guesses (entry transients after the evasion legs' closest approach) re-tried at the best choice."""
 OBJECTIVE_FLOOR = 1e-12
 """Below this the start's objective is not used to scale the NLP (the programme itself, f = 0)."""
 
@@ -451,7 +453,7 @@ class _Search:
         if problem.separated(k, sp):
             self.attempt("recovery", wrap_pi(k - problem.course0), sp, {}, True)
 
-    def attempt(self, label, theta, speed, forced, distinct, laws=None) -> None:
+    def attempt(self, label, theta, speed, forced, distinct, laws=None, exit_lag=1.0) -> None:
         """Solve one discrete choice from one start.
 
         Each pair passes on the side its start is beyond, except pairs whose side the start was
@@ -460,7 +462,7 @@ class _Search:
         """
         problem = self.problem
         sides = tuple(forced.get(q, side) for q, side in enumerate(problem.sides_at(theta, speed)))
-        setup = self.prepare(theta, speed, sides, laws)
+        setup = self.prepare(theta, speed, sides, laws, exit_lag)
         key = (sides, setup.key) + ((tuple(np.round(theta, 9)), tuple(np.round(speed, 9))) if distinct else ())
         if key in self.seen:
             return
@@ -480,7 +482,7 @@ class _Search:
         if status is Status.OPTIMAL:
             self.answers.append((res.objective, motion, res, sides, setup))
 
-    def prepare(self, theta, speed, sides, laws) -> SolveSetup:
+    def prepare(self, theta, speed, sides, laws, exit_lag) -> SolveSetup:
         problem, nlp = self.problem, self.nlp
         lbx, ubx, windows = problem.bounds_for(theta)
         x0 = np.clip(nlp.decision(theta, speed), lbx, ubx)
@@ -516,6 +518,13 @@ class _DynamicSearch(_Search):
                 if tuple(laws) != setup.laws:
                     self.attempt(f"braking {', '.join(modes)}", theta, speed, dict(enumerate(sides)), False, laws)
             best = min(self.answers, key=lambda a: a[0])
+            # the exit's timing has local optima (an early exit bound by the exit window's samples, a
+            # late one by the evasion legs' cone): the best choice again with earlier and later exits
+            _, motion, _, sides, setup = best
+            for lag in EXIT_LAGS:
+                self.attempt(f"best choice, exit guess × {lag:g}", motion["theta"], motion["v_e"],
+                             dict(enumerate(sides)), False, setup.laws, lag)
+            best = min(self.answers, key=lambda a: a[0])
         return best
 
     def rescue(self, starts) -> None:
@@ -525,8 +534,8 @@ class _DynamicSearch(_Search):
             self.boxes.append((np.clip(self.nlp.decision(theta, speed), lbx, ubx), lbx, ubx))
         self.recovery = _recovery(self.problem, self.nlp, self.boxes)
 
-    def prepare(self, theta, speed, sides, laws) -> SolveSetup:
-        return self.model.setup(theta, speed, sides, laws)
+    def prepare(self, theta, speed, sides, laws, exit_lag) -> SolveSetup:
+        return self.model.setup(theta, speed, sides, laws, exit_lag)
 
     def read(self, setup: SolveSetup, x):
         """``(feasible, commands)``; values within rounding of a bound (onsets at 0) are put on it."""

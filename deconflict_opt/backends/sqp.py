@@ -25,7 +25,8 @@ from . import BackendResult
 MAX_ITER = 100
 STEP_TOL = 1e-10          # converged when the step (relative to 1 + |x|) is below this ...
 FEAS_TOL = 1e-9           # ... and the constraints are violated by less than this (m/s)
-ROUNDING_STEP = 1e-8      # ... or the line search cannot improve on a step this small (rounding noise)
+DECREASE_TOL = 1e-10      # ... or the step's predicted decrease, relative to 1 + |f| (f ~ 1: scaled), is below this
+STALL_DECREASE = 1e-7     # ... or the line search stalls on a step predicting less than this (relative)
 EIG_FLOOR = 1e-8          # smallest Hessian eigenvalue, relative to the largest (and to 1)
 ELASTIC = 1e3             # price of a unit of elastic slack, relative to 1 + |∇f|
 ELASTIC_PATIENCE = 5      # elastic steps in a row before the choice of sides is declared infeasible
@@ -93,6 +94,23 @@ def _qp_step(qpsolvers, h, grad, g, jac, ubg, lo, hi, solver):
     return sol.x[:n], z, True
 
 
+def _second_order_correction(nlp, p, x, d, jac, g, ubg, lbx, ubx, merit, target):
+    """The step plus the least-norm correction back onto the linearised active constraints at x + d
+    (the Maratos effect: a full SQP step along curved constraints raises the l1 merit and the line
+    search would crawl); the plain step when the correction does not reach the merit target."""
+    g_new = np.array(nlp.constraints(x + d, p)).ravel() - ubg
+    active = (g - ubg >= -1e-8) | (g_new > 0.0)
+    if not active.any():
+        return d
+    a = jac[active]
+    try:
+        correction = -a.T @ np.linalg.solve(a @ a.T + 1e-14 * np.eye(a.shape[0]), g_new[active])
+    except np.linalg.LinAlgError:
+        return d
+    corrected = np.clip(x + d + correction, lbx, ubx) - x
+    return corrected if merit(x + corrected) <= target else d
+
+
 def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None, qp_solver: str = "osqp"
           ) -> BackendResult:
     """SQP solve of ``min f(x, p) s.t. g(x, p) <= ubg, lbx <= x <= ubx``."""
@@ -130,7 +148,9 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
                                                      f"{elastic_run} iterations in a row"), k
             break
         violation = float(np.max(g - ubg, initial=0.0))
-        if np.max(np.abs(d)) <= STEP_TOL * (1.0 + np.max(np.abs(x))) and violation <= FEAS_TOL:
+        small = np.max(np.abs(d)) <= STEP_TOL * (1.0 + np.max(np.abs(x)))
+        flat = abs(float(grad @ d)) <= DECREASE_TOL * (1.0 + abs(float(f.ravel()[0])))  # nothing left to gain
+        if (small or flat) and violation <= FEAS_TOL:
             lam = lam_qp
             status, reason, it = Status.OPTIMAL, "converged", k
             break
@@ -138,11 +158,14 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
         phi0 = merit(x)
         slope = float(grad @ d) - penalty * float(np.sum(np.maximum(0.0, g - ubg)))
         alpha = 1.0
+        if merit(x + d) > phi0 + 1e-4 * min(slope, 0.0):
+            d = _second_order_correction(nlp, p, x, d, jac, g, ubg, lbx, ubx, merit, phi0 + 1e-4 * min(slope, 0.0))
         while merit(x + alpha * d) > phi0 + 1e-4 * alpha * min(slope, 0.0) and alpha > 1e-10:
             alpha *= 0.5
-        if alpha <= 1e-10 and np.max(np.abs(d)) <= ROUNDING_STEP * (1.0 + np.max(np.abs(x))) and violation <= FEAS_TOL:
-            lam = lam_qp  # no descent left along a step at the level of the functions' rounding
-            status, reason, it = Status.OPTIMAL, "converged (step at rounding level)", k
+        if alpha <= 1e-6 and abs(float(grad @ d)) <= STALL_DECREASE * (1.0 + abs(float(f.ravel()[0]))) \
+                and violation <= FEAS_TOL:
+            lam = lam_qp  # the merit cannot resolve what is left to gain (rounding, kinks): done
+            status, reason, it = Status.OPTIMAL, "converged (line search stalled, predicted gain below tolerance)", k
             break
         x = np.clip(x + alpha * d, lbx, ubx)
         lam = (1.0 - alpha) * lam + alpha * lam_qp
