@@ -167,9 +167,8 @@ class DynamicNLP(CompiledNLP):
         vbar = par[a]["vbar"] + (par[b]["vbar"] if b >= 0 else 0.0)
         abar = par[a]["abar"] + (par[b]["abar"] if b >= 0 else 0.0)
         f = ca.dot(r, r)
-        dip = (vbar ** 2 + (ca.sqrt(f + 1e-12) + 1.5 * vbar * h) * abar) * h ** 2 / 4.0
         d2 = row["d"] ** 2
-        return (d2 + dip - f) / d2
+        return (d2 + dip_margin(f, vbar, abar, h) - f) / d2
 
     @staticmethod
     def _cone(motions, par, row, a, b, t, phase):
@@ -201,11 +200,9 @@ class DynamicNLP(CompiledNLP):
                                np.asarray(scale, dtype=float), [entry_cap, objective_scale]])
 
 
-def _fold(op, items):
-    out = items[0]
-    for item in items[1:]:
-        out = op(out, item)
-    return out
+def dip_margin(f, vbar, abar, h):
+    """What a sample's ``f = |r|²`` must exceed ``d²`` by (module docstring); numbers or CasADi."""
+    return (vbar ** 2 + ((f + 1e-12) ** 0.5 + 1.5 * vbar * h) * abar) * h ** 2 / 4.0
 
 
 _BUILT: dict[DynamicStructure, DynamicNLP] = {}

@@ -96,9 +96,9 @@ class DynamicModel:
     def law(self, i: int, speed: float) -> str:
         """Speed law of UAV i for a start speed: braking (active when it can) down, the limit up."""
         u = self.problem.encounter.uavs[i]
-        if not u.can_change_speed or abs(speed - u.speed) <= SPEED_TOL * max(1.0, u.speed):
-            return "hold"
-        if speed > u.speed:
+        if not u.can_change_speed or (u.can_turn and abs(speed - u.speed) <= SPEED_TOL * max(1.0, u.speed)):
+            return "hold"  # (a UAV that may only change speed keeps that freedom: it may brake)
+        if speed > u.speed * (1.0 + SPEED_TOL):
             return "ramp_up"
         return "active" if u.vehicle.braking is not None else "ramp_down"
 

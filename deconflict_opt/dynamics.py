@@ -160,9 +160,15 @@ class Motion:
         self.final_start = self._integrate(self.exit_end, "exit") - self.vel0 * self.exit_end
 
     def _course_kinks(self, onset) -> list:
+        """Switches of a turn command and the breakpoints resolving the lag's exponentials after
+        each (those after the onset may fall before or after the command's end: sorted in)."""
+        if not self.kind.lagged:
+            return [onset, onset + self.c]
         tau = self.par["tau"]
-        tail = [onset + self.c + tau * b for b in TAIL_BREAKS] if self.kind.lagged else []
-        return [onset, onset + self.c] + tail
+        kinks = [onset, onset + self.c] + [onset + self.c + tau * b for b in TAIL_BREAKS]
+        for b in TAIL_BREAKS[:-1]:
+            kinks = _insert(kinks, onset + tau * b)
+        return kinks
 
     def _ramp(self, u):
         up = ca.fmax(u, 0.0)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-RTOL, ATOL = 1e-11, 1e-9
+RTOL, ATOL = 1e-12, 1e-10
 
 
 @dataclass(frozen=True)
@@ -97,11 +97,14 @@ class Flight:
             w_dot, k_dot = 0.0, command
         target = self._speed_target(t)
         v_dot = 0.0
-        if target is not None and abs(v - target) > 0.0:
-            if v > target and c.law in ("active", "passive") and t < c.exit_time:
-                v_dot = -c.mu * (v * v + (c.v_p ** 2 if c.law == "active" else 0.0)) / c.mass
-            else:
-                v_dot = math.copysign(c.max_accel, target - v)
+        if target is not None:
+            # monotone towards the target and 0 once there (the event ends the transient exactly)
+            start = c.speed0 if t < c.exit_time else c.speed
+            if target < start and v > target:
+                braking = c.law in ("active", "passive") and t < c.exit_time
+                v_dot = -c.mu * (v * v + (c.v_p ** 2 if c.law == "active" else 0.0)) / c.mass if braking else -c.max_accel
+            elif target > start and v < target:
+                v_dot = c.max_accel
         return [v * math.sin(k), v * math.cos(k), k_dot, w_dot, v_dot]
 
     def state(self, t) -> np.ndarray:

@@ -1,0 +1,176 @@
+"""The dynamic model: planned motion against the independent flight simulation, the dip bound, solve()."""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import deconflict_opt as dc
+from deconflict_opt.cli import EXAMPLES
+from deconflict_opt.dynamic_formulation import dip_margin
+from deconflict_opt.dynamics import SPEED_LAWS, Motion, MotionKind
+from deconflict_opt.errors import InvalidInputError
+from deconflict_opt.resolution import Manoeuvre
+from deconflict_opt.simulation import fly
+
+NAMES = ("x0", "y0", "k0", "v0", "omega", "tau", "kdrag", "v_p", "accel", "sigma")
+LAW_LABEL = {"hold": "none", "active": "active", "passive": "passive", "ramp_down": "decel", "ramp_up": "accel"}
+
+
+def _planned(kind, values, commands):
+    """Compiled (entry position, exit position, course, speed) of a Motion at time t."""
+    p = ca.SX.sym("p", len(NAMES))
+    x = ca.SX.sym("x", 5)
+    t = ca.SX.sym("t")
+    m = Motion(kind, {n: p[i] for i, n in enumerate(NAMES)}, x[0], x[1], x[2], x[3], x[4])
+    f = ca.Function("m", [x, p, t], [m.entry_position(t), m.exit_position(t), m.course(t), m.speed(t), m.entry_end])
+    return lambda time: [np.array(v).ravel() for v in f(commands, [values[n] for n in NAMES], time)]
+
+
+CASES = [(model, law) for model in ("paper", "multirotor", "fixed_wing") for law in SPEED_LAWS]
+
+
+@pytest.mark.parametrize("model,law", CASES)
+def test_planned_motion_equals_the_flight_simulation(model, law):
+    """Closed-form courses and speeds plus quadrature against an adaptive ODE integration."""
+    rng = np.random.default_rng(hash((model, law)) % 2**32)
+    v = dc.Vehicle.load(model)
+    v0 = 0.5 * (max(v.min_speed, 1.0) + v.max_speed)
+    omega = math.radians(v.max_turn_rate_deg_s)
+    for _ in range(3):
+        theta = rng.uniform(-1.2, 1.2)
+        if law in ("active", "passive", "ramp_down"):
+            v_e = rng.uniform(max(v.min_speed, 0.3 * v0), 0.95 * v0)
+        elif law == "ramp_up":
+            v_e = rng.uniform(1.02 * v0, v.max_speed)
+        else:
+            v_e = v0
+        t_turn, t_brake = rng.uniform(0.0, 5.0, 2)
+        kind = MotionKind(True, v.turn_lag > 0.0, law)
+        values = dict(x0=rng.uniform(-100, 100), y0=rng.uniform(-100, 100), k0=rng.uniform(0, 2 * math.pi), v0=v0,
+                      omega=omega, tau=v.turn_lag, kdrag=v.braking.mu / v.braking.mass, v_p=v.braking.v_p,
+                      accel=v.max_accel, sigma=math.copysign(1.0, theta))
+        plan = _planned(kind, values, [theta, t_turn, v_e, t_brake, 0.0])
+        entry_end = float(plan(0.0)[4][0])
+        t_exit = entry_end + rng.uniform(1.0, 30.0)
+        plan = _planned(kind, values, [theta, t_turn, v_e, t_brake, t_exit])
+        uav = dc.UAV("A", values["x0"], values["y0"], math.degrees(values["k0"]), v0, v)
+        flight = fly(uav, Manoeuvre("A", 0.0, v_e, t_turn, t_brake, LAW_LABEL[law], t_exit, math.degrees(theta)))
+        scale = v0 * (t_exit + 60.0)
+        for t in np.linspace(0.0, t_exit + 3 * (abs(theta) / omega + 20 * v.turn_lag) + 10.0, 40):
+            entry, exit_, course, speed, _ = plan(t)
+            position = entry if t <= t_exit else exit_
+            state = flight.state(t)[:, 0]
+            assert np.hypot(*(position - state[:2])) <= 1e-8 * scale + 1e-6, (t, position, state)
+            assert abs(math.remainder(course[0] - state[2], 2 * math.pi)) <= 1e-7
+            assert abs(speed[0] - state[4]) <= 1e-7 * v0
+
+
+def test_turn_is_aperiodic_and_rate_limited():
+    v = dc.Vehicle.load("paper")
+    omega, theta = math.radians(v.max_turn_rate_deg_s), math.radians(30.0)
+    plan = _planned(MotionKind(True, True, "hold"), dict(x0=0.0, y0=0.0, k0=0.0, v0=10.0, omega=omega,
+                    tau=v.turn_lag, kdrag=1.0, v_p=1.0, accel=1.0, sigma=1.0), [theta, 0.0, 10.0, 0.0, 1e6])
+    t = np.linspace(0.0, 120.0, 2001)
+    course = np.array([plan(s)[2][0] for s in t])
+    assert np.all(np.diff(course) >= -1e-15)          # monotone: no overshoot
+    assert course.max() <= theta + 1e-12
+    assert course[-1] == pytest.approx(theta, abs=1e-9)
+    assert np.max(np.diff(course) / np.diff(t)) <= omega * (1 + 1e-9)
+
+
+def test_dip_bound_holds_between_samples():
+    """Random smooth relative motions: if every sample clears d² by the dip margin, the continuous
+    distance never drops below d (the lemma of the dynamic formulation)."""
+    rng = np.random.default_rng(7)
+    worst = math.inf
+    for _ in range(400):
+        k = rng.integers(1, 4)
+        amp, freq, phase = rng.uniform(1, 50, k), rng.uniform(0.01, 0.5, k), rng.uniform(0, 2 * np.pi, (k, 2))
+        r0, w = rng.uniform(-300, 300, 2), rng.uniform(-20, 20, 2)
+        vbar = np.hypot(*w) + np.sum(amp * freq) * math.sqrt(2)
+        abar = np.sum(amp * freq ** 2) * math.sqrt(2)
+        span, n = rng.uniform(5, 120), int(rng.integers(4, 16))
+
+        def r(t):
+            t = np.asarray(t)[..., None]
+            wave = np.stack([np.sum(amp * np.sin(freq * t + phase[:, 0]), -1), np.sum(amp * np.cos(freq * t + phase[:, 1]), -1)], -1)
+            return r0 + w * t + wave
+
+        nodes = np.linspace(0.0, span, n + 1)
+        f = np.sum(r(nodes) ** 2, -1)
+        h = span / n
+        clear = f - dip_margin(f, vbar, abar, h)
+        if clear.min() <= 0:
+            continue
+        d = math.sqrt(clear.min())  # the largest d the samples certify
+        dense = np.sqrt(np.sum(r(np.linspace(0.0, span, 20001)) ** 2, -1)).min()
+        assert dense >= d * (1 - 1e-12)
+        worst = min(worst, dense / d)
+    assert worst < 1.5  # the test did exercise tight cases
+
+
+@pytest.fixture(scope="module")
+def fig7():
+    return dc.Encounter.from_pair(EXAMPLES["fig7"][1], dc.Vehicle.load("paper"))
+
+
+@pytest.fixture(scope="module")
+def fig7_solved(fig7):
+    return {m: dc.solve(fig7, method=m) for m in ("ipopt", "sqp")}
+
+
+def test_dynamic_fig7_is_optimal_verified_and_agrees(fig7, fig7_solved):
+    ideal = dc.solve(dc.Encounter.from_pair(EXAMPLES["fig7"][1], dc.Vehicle.ideal()))
+    for res in fig7_solved.values():
+        assert res.status is dc.Status.OPTIMAL and res.dynamic
+        check = res.verify()
+        assert check.ok, check.violations
+        assert check.min_separation >= fig7.d_min * (1 - 1e-6)
+        assert res.objective >= ideal.objective
+        for m in res.manoeuvres:
+            assert math.isfinite(m.return_time) and m.return_time > 0
+            assert res.time_loss[m.uav] > 0
+    a, b = (fig7_solved[m].objective for m in ("ipopt", "sqp"))
+    assert abs(a - b) <= 1e-6 * a
+
+
+def test_dynamic_trajectory_turns_back_to_the_programme(fig7, fig7_solved):
+    res = fig7_solved["ipopt"]
+    tr = res.trajectory([0.0, res.horizon + 100.0])
+    for i, u in enumerate(fig7.uavs):
+        assert tr.course_deg[i, 0] == pytest.approx(u.course_deg % 360)
+        assert math.remainder(tr.course_deg[i, 1] - u.course_deg, 360) == pytest.approx(0.0, abs=1e-6)
+        assert tr.speed[i, 1] == pytest.approx(u.speed, rel=1e-9)
+
+
+def test_speed_only_manoeuvre_enumerates_braking_modes():
+    pair = EXAMPLES["fig8"][1]
+    base = dc.Encounter.from_pair(pair, dc.Vehicle.load("paper"))
+    enc = dc.Encounter(tuple(dc.UAV(u.name, u.x, u.y, u.course_deg, u.speed, u.vehicle, can_turn=False)
+                             for u in base.uavs), base.d_min)
+    res = dc.solve(enc)
+    assert res.status is dc.Status.OPTIMAL
+    assert any(m.braking in ("active", "passive") for m in res.manoeuvres)
+    assert any(a.label.startswith("braking") for a in res.alternatives)
+    assert res.verify().ok
+
+
+def test_mixing_ideal_and_real_vehicles_is_refused(fig7):
+    a, b = fig7.uavs
+    enc = dc.Encounter((a, dc.UAV(b.name, b.x, b.y, b.course_deg, b.speed, dc.Vehicle.ideal())), fig7.d_min)
+    with pytest.raises(InvalidInputError, match="ideal"):
+        dc.solve(enc)
+
+
+def test_non_cooperative_uav_flies_its_programme(fig7):
+    a, b = fig7.uavs
+    enc = dc.Encounter((a, dc.UAV(b.name, b.x, b.y, b.course_deg, b.speed, b.vehicle, can_turn=False,
+                                  can_change_speed=False)), fig7.d_min)
+    res = dc.solve(enc)
+    assert res.status is dc.Status.OPTIMAL
+    assert res.manoeuvre(b.name).course_change_deg == 0.0 and res.manoeuvre(b.name).speed == b.speed
+    assert res.verify().ok
