@@ -102,6 +102,9 @@ class DynamicStructure:
 class DynamicNLP(CompiledNLP):
     """Objective (course, speed and time-loss terms), ordering, sampled and cone separation constraints."""
 
+    ipopt_options = {"ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-4}
+    """The analytic starts are near the optimum: a small fixed barrier takes about half the iterations."""
+
     def __init__(self, structure: DynamicStructure) -> None:
         self.structure = s = structure
         n, rows = s.n, s.rows
@@ -124,24 +127,36 @@ class DynamicNLP(CompiledNLP):
         order = [m.entry_end - t1 for m in moving] + [x_lo - m.t_exit for m in moving]
         order += [m.exit_end - t2 for m in moving] + [t1 - x_lo] + ([] if s.entry_samples else [t1 - p[-2]])
         sep = []
-        for window, position in (((0.0, t1), "entry"), ((x_lo, t2), "exit")):
+        closest = [[(ca.norm_2(self._legs(motions, par, row_par[q], a, b, 0.0, None)[0]), 0.0)]
+                   for q, (a, b) in enumerate(rows)]  # the plan's closest approach per row: candidates
+        for window, phase in (((0.0, t1), "entry"), ((x_lo, t2), "exit")):
             lo, hi = window
             h = (hi - lo) / s.samples
-            for k in range(s.samples + 1 if position == "exit" or s.entry_samples else 0):
+            for k in range(s.samples + 1 if phase == "exit" or s.entry_samples else 0):
                 t = lo + h * k
-                at = [self._at(motions[i], par[i], position, t) for i in range(n)]
-                sep += [self._sampled(at, par, row_par[q], a, b, h) for q, (a, b) in enumerate(rows)]
-            line_time = t1 if position == "entry" else t2
-            sep += [self._cone(motions, par, row_par[q], a, b, line_time, position) for q, (a, b) in enumerate(rows)]
+                at = [self._at(motions[i], par[i], phase, t) for i in range(n)]
+                for q, (a, b) in enumerate(rows):
+                    sep.append(self._sampled(at, par, row_par[q], a, b, h))
+                    closest[q].append((ca.norm_2((at[b] if b >= 0 else ca.vertcat(row_par[q]["zx"], row_par[q]["zy"]))
+                                                 - at[a]), t))
+            start, end = (t1, x_lo) if phase == "entry" else (t2, None)
+            for q, (a, b) in enumerate(rows):
+                r, w = self._legs(motions, par, row_par[q], a, b, start, phase)
+                sep.append(self._cone(r, w, row_par[q], par, a, b, phase))
+                tau = ca.fmax(ca.dot(r, w) / (ca.dot(w, w) + 1e-300), 0.0)
+                tau = ca.fmin(tau, end - start) if end is not None else tau
+                closest[q].append((ca.norm_2(r - w * tau), start + tau))
         g = ca.vertcat(*order, *sep)
         self.n_order = len(order)
         report = [ca.vertcat(*[m.time_loss() for m in moving]), ca.vertcat(*[m.offset() for m in moving]),
                   ca.vertcat(*[m.entry_end for m in moving]), ca.vertcat(*[m.exit_end for m in moving]),
                   ca.vertcat(*[m.t_exit for m in moving]), ca.vertcat(*[m.evasion_start for m in moving]),
                   ca.vertcat(*[m.vel_e for m in moving])]
+        nearest = [_nearest(c) for c in closest]
+        report += [ca.vertcat(*[d for d, _ in nearest]), ca.vertcat(*[t for _, t in nearest])]
         self.report = ca.Function("report", [x, p], report, ["x", "p"],
                                   ["time_loss", "offset", "entry_end", "exit_end", "exit", "evasion_start",
-                                   "evasion_velocity"])
+                                   "evasion_velocity", "closest_distance", "closest_time"])
         # windows no longer than needed: a nudge of 1e-8 (the solvers see f ~ 1) on their scaled lengths
         windows = x[s.n_vars - 3:]
         self._compile(x, p, f, p[-1], g, WINDOW_NUDGE * (windows[0] + windows[2] - windows[1]))
@@ -171,11 +186,12 @@ class DynamicNLP(CompiledNLP):
         return (d2 + dip_margin(f, vbar, abar, h) - f) / d2
 
     @staticmethod
-    def _cone(motions, par, row, a, b, t, phase):
-        """Collision-cone margin of the straight legs from time t on the row's side (<= 0 is clear)."""
+    def _legs(motions, par, row, a, b, t, phase):
+        """Relative position ``p_b - p_a`` at time t and relative velocity ``v_a - v_b`` of the straight
+        legs after a phase's transients ("entry": evasion legs, "exit": final legs, None: programme)."""
         def line(i):
             m = motions[i]
-            if m is None:
+            if m is None or phase is None:
                 v = par[i]["v0"] * ca.vertcat(ca.sin(par[i]["k0"]), ca.cos(par[i]["k0"]))
                 return ca.vertcat(par[i]["x0"], par[i]["y0"]) + v * t, v
             start, v = (m.evasion_start, m.vel_e) if phase == "entry" else (m.final_start, m.vel0)
@@ -183,7 +199,12 @@ class DynamicNLP(CompiledNLP):
 
         pa, va = line(a)
         pb, vb = line(b) if b >= 0 else (ca.vertcat(row["zx"], row["zy"]), ca.SX.zeros(2))
-        r, w, d = pb - pa, va - vb, row["d"]
+        return pb - pa, va - vb
+
+    @staticmethod
+    def _cone(r, w, row, par, a, b, phase):
+        """Collision-cone margin of straight legs on the row's side (<= 0 is clear), over their speed scale."""
+        d = row["d"]
         side = row["side_e"] if phase == "entry" else row["side_f"]
         f = ca.dot(r, r)
         root = ca.sqrt(ca.fmax(f - d * d, 1e-9 * d * d))  # clamped off 0: no infinite slope
@@ -198,6 +219,15 @@ class DynamicNLP(CompiledNLP):
         return np.concatenate([np.concatenate([np.asarray(uav[k], dtype=float) for k in UAV_PARAMETERS]),
                                np.concatenate([np.asarray(rows[k], dtype=float) for k in ROW_PARAMETERS]),
                                np.asarray(scale, dtype=float), [entry_cap, objective_scale]])
+
+
+def _nearest(candidates):
+    """The smallest (distance, time) of a list of candidates."""
+    best_d, best_t = candidates[0]
+    for d, t in candidates[1:]:
+        better = d < best_d
+        best_d, best_t = ca.if_else(better, d, best_d), ca.if_else(better, t, best_t)
+    return best_d, best_t
 
 
 def dip_margin(f, vbar, abar, h):

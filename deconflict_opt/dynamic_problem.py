@@ -211,5 +211,6 @@ class DynamicModel:
             out[key] = np.zeros(self.n)
             out[key][list(moving)] = np.array(report[j]).ravel()
         out["laws"] = setup.laws
+        out["closest"] = (np.array(report[7]).ravel(), np.array(report[8]).ravel())  # per row, planned
         return out
 

@@ -392,7 +392,7 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
 
 
 def _dynamic_resolution(problem, motion, objective, stats, alternatives, warm) -> Resolution:
-    """The Resolution of a dynamic answer; separations from the independent flight simulation."""
+    """The Resolution of a dynamic answer; separations as planned (``verify()`` flies them independently)."""
     from .dynamic_problem import LAW_NAMES
 
     enc = problem.encounter
@@ -404,13 +404,15 @@ def _dynamic_resolution(problem, motion, objective, stats, alternatives, warm) -
                                     float(motion["t_brake"][i]), LAW_NAMES[motion["laws"][i]],
                                     float(motion["t_exit"][i]), float(wrap_pm180_deg(math.degrees(theta)))))
     names = problem.names
-    plan = Resolution(Status.OPTIMAL, "", enc, tuple(manoeuvres), (), dict(zip(names, motion["time_loss"].tolist())),
-                      float(objective), stats, tuple(alternatives), problem.speed_bounds,
-                      problem.limits.max_course_change_deg, (), warm, dict(zip(names, motion["offset"].tolist())),
-                      True)
-    flown = plan.verify()
+    distance, when = motion["closest"]
+    rows = [PairSeparation(problem.names[a], problem.names[b] if b >= 0 else "", float(d), float(t))
+            for (a, b), d, t in zip(problem.structure.rows, distance, when)]
     pairs = len(problem.structure.pairs)
-    return dataclasses.replace(plan, separations=flown.separations[:pairs], zone_clearances=flown.separations[pairs:])
+    zones = [dataclasses.replace(r, second=problem.zones[(q // len(names))].name) for q, r in enumerate(rows[pairs:])]
+    return Resolution(Status.OPTIMAL, "", enc, tuple(manoeuvres), tuple(rows[:pairs]),
+                      dict(zip(names, motion["time_loss"].tolist())), float(objective), stats, tuple(alternatives),
+                      problem.speed_bounds, problem.limits.max_course_change_deg, tuple(zones), warm,
+                      dict(zip(names, motion["offset"].tolist())), True)
 
 
 class _Search:

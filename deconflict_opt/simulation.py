@@ -116,12 +116,16 @@ class Flight:
             if inside.any():
                 out[:, inside] = sol(t[inside])
         beyond = t > self.horizon
-        if beyond.any():
+        if beyond.any():  # the transients are over: the commanded final motion, exactly
             end = self._pieces[-1][2](self.horizon)
+            c = self.cmd
+            exited = c.exit_time <= self.horizon
+            course = c.course0 if exited else c.course0 + c.course_change
+            speed = c.speed0 if exited or c.law == "none" else c.speed
             dt = t[beyond] - self.horizon
-            out[:, beyond] = end[:, None]
-            out[0, beyond] += end[4] * math.sin(end[2]) * dt
-            out[1, beyond] += end[4] * math.cos(end[2]) * dt
+            out[:, beyond] = np.array([end[0], end[1], course, 0.0, speed])[:, None]
+            out[0, beyond] += speed * math.sin(course) * dt
+            out[1, beyond] += speed * math.cos(course) * dt
         return out
 
 
