@@ -21,10 +21,13 @@ test: $(STAMP)  ## the whole test suite
 bench: $(STAMP)  ## the benchmarks; figures go to benchmarks/results/
 	$(PY) -m benchmarks.analytic
 	$(PY) -m benchmarks.optimiser
+	$(PY) -m benchmarks.dynamic
 
-validate: $(STAMP)  ## the validation campaigns: the paper's table, the circle problem
+validate: $(STAMP)  ## the validation campaigns: the paper's table, the circle problem, the dynamic model
 	$(PY) -m validation.paper
 	$(PY) -m validation.circle
+	$(PY) -m validation.column --plot validation/figures
+	$(PY) -m validation.dynamic --count 1000 --workers 2
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -19,7 +19,7 @@ _EXPORTS = {
     "NMI": "units", "KNOT": "units",
     "DeconflictError": "errors", "InvalidInputError": "errors", "InvalidTypeError": "errors",
     "ModelFileError": "errors",
-    "analytic": None, "braking": None, "angles": None, "units": None,
+    "analytic": None, "braking": None, "angles": None, "units": None, "dynamics": None, "simulation": None,
 }
 
 __all__ = sorted(_EXPORTS)

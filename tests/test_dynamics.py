@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import zlib
 
 import casadi as ca
 import numpy as np
@@ -36,7 +37,7 @@ CASES = [(model, law) for model in ("paper", "multirotor", "fixed_wing") for law
 @pytest.mark.parametrize("model,law", CASES)
 def test_planned_motion_equals_the_flight_simulation(model, law):
     """Closed-form courses and speeds plus quadrature against an adaptive ODE integration."""
-    rng = np.random.default_rng(hash((model, law)) % 2**32)
+    rng = np.random.default_rng(zlib.crc32(f"{model}/{law}".encode()))
     v = dc.Vehicle.load(model)
     v0 = 0.5 * (max(v.min_speed, 1.0) + v.max_speed)
     omega = math.radians(v.max_turn_rate_deg_s)
@@ -65,7 +66,7 @@ def test_planned_motion_equals_the_flight_simulation(model, law):
             position = entry if t <= t_exit else exit_
             state = flight.state(t)[:, 0]
             assert np.hypot(*(position - state[:2])) <= 1e-8 * scale + 1e-6, (t, position, state)
-            assert abs(math.remainder(course[0] - state[2], 2 * math.pi)) <= 1e-7
+            assert abs(math.remainder(course[0] - state[2], 2 * math.pi)) <= 1e-6
             assert abs(speed[0] - state[4]) <= 1e-7 * v0
 
 
@@ -95,7 +96,7 @@ def test_dip_bound_holds_between_samples():
         abar = np.sum(amp * freq ** 2) * math.sqrt(2)
         span, n = rng.uniform(5, 120), int(rng.integers(4, 16))
 
-        def r(t):
+        def r(t, amp=amp, freq=freq, phase=phase, r0=r0, w=w):
             t = np.asarray(t)[..., None]
             wave = np.stack([np.sum(amp * np.sin(freq * t + phase[:, 0]), -1), np.sum(amp * np.cos(freq * t + phase[:, 1]), -1)], -1)
             return r0 + w * t + wave

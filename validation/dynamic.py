@@ -85,7 +85,8 @@ class Case:
         a, b = self.objective["ipopt"], self.objective["sqp"]
         return abs(a - b) / max(abs(a), 1e-12)
 
-    def problems(self) -> list[str]:
+    def problems(self, agreement: bool = True) -> list[str]:
+        """What fails the campaign's checks (the IPOPT/SQP agreement only when ``agreement``)."""
         out = []
         for method, status in self.status.items():
             if status is Status.OPTIMAL:
@@ -94,7 +95,7 @@ class Case:
                 if self.objective[method] < self.instantaneous * (1.0 - 1e-9):
                     out.append(f"{method}: cost {self.objective[method]:.9g} below the instantaneous "
                                f"{self.instantaneous:.9g}")
-        if self.both_optimal and self.agreement > AGREEMENT_RTOL:
+        if agreement and self.both_optimal and self.agreement > AGREEMENT_RTOL:
             out.append(f"IPOPT and SQP differ by {self.agreement:.2e} relative")
         return out
 
