@@ -102,9 +102,6 @@ class DynamicStructure:
 class DynamicNLP(CompiledNLP):
     """Objective (course, speed and time-loss terms), ordering, sampled and cone separation constraints."""
 
-    ipopt_options = {"ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-4}
-    """The analytic starts are near the optimum: a small fixed barrier takes about half the iterations."""
-
     def __init__(self, structure: DynamicStructure) -> None:
         self.structure = s = structure
         n, rows = s.n, s.rows

@@ -88,9 +88,6 @@ class CompiledNLP:
     solvers built on it once (IPOPT cold and warm, CasADi's sqpmethod) and the exact derivatives used
     by the SQP back-end. Subclasses build the expressions and call :meth:`_compile`."""
 
-    ipopt_options: dict = {}
-    """IPOPT options of this kind of NLP on top of the common ones."""
-
     def _compile(self, x, p, f, scale, g, regularisation=0.0) -> None:
         # the solvers see f / scale, scale ~ the objective at the start: IPOPT's tolerances are
         # relative to the problem's scaling, and manoeuvres of a fraction of a degree have f ~ 1e-5;
@@ -118,7 +115,7 @@ class CompiledNLP:
         # deficit); tight constraint tolerance, since optima sit exactly on D_min = d_min
         opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-10,
                 "ipopt.constr_viol_tol": 1e-12, "ipopt.bound_relax_factor": 0.0,
-                "ipopt.max_iter": 200, "ipopt.mu_strategy": "adaptive", **self.ipopt_options}
+                "ipopt.max_iter": 200, "ipopt.mu_strategy": "adaptive"}
         if warm:
             opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
                          "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-6})

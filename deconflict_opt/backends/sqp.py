@@ -27,7 +27,9 @@ STEP_TOL = 1e-10          # converged when the step (relative to 1 + |x|) is bel
 FEAS_TOL = 1e-9           # ... and the constraints are violated by less than this (m/s)
 DECREASE_TOL = 1e-10      # ... or the step's predicted decrease, relative to 1 + |f| (f ~ 1: scaled), is below this
 STALL_DECREASE = 1e-7     # ... or the line search stalls on a step predicting less than this (relative)
-EIG_FLOOR = 1e-8          # smallest Hessian eigenvalue, relative to the largest (and to 1)
+EIG_FLOOR = 1e-8          # smallest Hessian eigenvalue, relative to the largest (and to 1) ...
+ABS_EIG_FLOOR = 1e-4      # ... and at least this: the solvers see f ~ 1 and x ~ 1, and a direction the
+                          # objective barely sees (a window's end) must not take a huge step
 ELASTIC = 1e3             # price of a unit of elastic slack, relative to 1 + |∇f|
 ELASTIC_PATIENCE = 5      # elastic steps in a row before the choice of sides is declared infeasible
 QP_OPTIONS = {"osqp": dict(eps_abs=1e-10, eps_rel=1e-10, polishing=True, max_iter=4000, verbose=False)}
@@ -47,7 +49,7 @@ def _qpsolvers():
 
 def _positive_definite(h: np.ndarray) -> np.ndarray:
     w, v = np.linalg.eigh(0.5 * (h + h.T))
-    floor = EIG_FLOOR * max(1.0, float(np.max(np.abs(w), initial=0.0)))
+    floor = max(EIG_FLOOR * max(1.0, float(np.max(np.abs(w), initial=0.0))), ABS_EIG_FLOOR)
     return (v * np.maximum(w, floor)) @ v.T
 
 
