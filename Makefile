@@ -27,7 +27,7 @@ validate: $(STAMP)  ## the validation campaigns: the paper's table, the circle p
 	$(PY) -m validation.paper
 	$(PY) -m validation.circle
 	$(PY) -m validation.column --plot validation/figures
-	$(PY) -m validation.dynamic --count 1000 --workers 2
+	$(PY) -m validation.dynamic --count 1000 --workers 2 --out validation/results/dynamic.csv
 
 clean:
 	rm -rf $(VENV) build *.egg-info

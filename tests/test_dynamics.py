@@ -8,6 +8,8 @@ import zlib
 import casadi as ca
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, example, given, settings
+from hypothesis import strategies as st
 
 import deconflict_opt as dc
 from deconflict_opt.cli import EXAMPLES
@@ -175,3 +177,23 @@ def test_non_cooperative_uav_flies_its_programme(fig7):
     assert res.status is dc.Status.OPTIMAL
     assert res.manoeuvre(b.name).course_change_deg == 0.0 and res.manoeuvre(b.name).speed == b.speed
     assert res.verify().ok
+
+
+_states = st.tuples(st.floats(-300, 300), st.floats(-300, 300), st.floats(0, 360), st.floats(0, 15),
+                    st.booleans(), st.booleans())
+_MULTIROTOR = dc.Vehicle.load("multirotor")
+
+
+@given(st.lists(_states, min_size=2, max_size=3), st.sampled_from(["ipopt", "sqp"]))
+@example([(0, 0, 0, 10, True, True), (0, 200, 180, 10, True, True)], "ipopt")       # head-on
+@example([(0, 0, 90, 10, True, True), (0, 10, 90, 10, True, True)], "ipopt")        # parallel, too close
+@example([(0, 0, 90, 10, True, True), (-100, 30, 90, 10, True, True)], "sqp")       # zero relative speed
+@example([(0, 0, 90, 0, True, True), (100, 0, 270, 8, False, True)], "ipopt")       # hovering, speed only
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+def test_random_dynamic_encounters_never_raise_and_optimal_verifies(states, method):
+    uavs = tuple(dc.UAV(f"U{i}", x, y, k, v, _MULTIROTOR, t, s) for i, (x, y, k, v, t, s) in enumerate(states))
+    res = dc.solve(dc.Encounter(uavs, d_min=20.0), method=method)
+    assert isinstance(res.status, dc.Status) and math.isfinite(res.objective)
+    if res.status is dc.Status.OPTIMAL:
+        check = res.verify()
+        assert check.ok, check.violations

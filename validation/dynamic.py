@@ -10,7 +10,8 @@ solved with IPOPT and with the SQP method (OSQP subproblems), and checked:
   (transients can only cost);
 - IPOPT and SQP agree to 1e-6 relative in objective when both are optimal.
 
-``python -m validation.dynamic [--count 1000] [--workers 2]`` prints the summary table.
+``python -m validation.dynamic [--count 1000] [--workers 2] [--out FILE.csv]`` prints the summary
+table and the counts of each check; ``--out`` writes one row per case.
 """
 
 from __future__ import annotations
@@ -156,14 +157,50 @@ def table(cases: list[Case]) -> str:
     return "\n".join(lines)
 
 
+def counts(cases: list[Case]) -> str:
+    """How many cases pass each check, by number of UAVs."""
+    lines = []
+    for n in (2, 3):
+        sel = [c for c in cases if c.n == n]
+        both = [c for c in sel if c.both_optimal]
+        flown = [c for c in sel for m, s in c.status.items() if s is Status.OPTIMAL]
+        clear = sum(not any(p.startswith(m + ": flown") for p in c.problems()) for c in sel
+                    for m, s in c.status.items() if s is Status.OPTIMAL)
+        above = sum(not any("below the instantaneous" in p and p.startswith(m) for p in c.problems()) for c in sel
+                    for m, s in c.status.items() if s is Status.OPTIMAL)
+        agree = sum(c.agreement <= AGREEMENT_RTOL for c in both)
+        lines.append(f"{n} UAVs: {len(sel)} cases; optimal answers flown clear {clear}/{len(flown)}; not below the "
+                     f"instantaneous optimum {above}/{len(flown)}; IPOPT = SQP to 1e-6 in {agree}/{len(both)} "
+                     f"cases where both are optimal")
+    return "\n".join(lines)
+
+
+def write_csv(cases: list[Case], path) -> None:
+    import csv
+
+    with open(path, "w", newline="") as out:
+        w = csv.writer(out)
+        w.writerow(["seed", "model", "n", "status_ipopt", "status_sqp", "objective_ipopt", "objective_sqp",
+                    "flown_min_ipopt", "flown_min_sqp", "instantaneous", "seconds_ipopt", "seconds_sqp"])
+        for c in cases:
+            w.writerow([c.seed, c.model, c.n, c.status["ipopt"].value, c.status["sqp"].value,
+                        f"{c.objective['ipopt']:.12g}", f"{c.objective['sqp']:.12g}",
+                        f"{c.separation.get('ipopt', math.nan):.12f}", f"{c.separation.get('sqp', math.nan):.12f}",
+                        f"{c.instantaneous:.12g}", f"{c.seconds['ipopt']:.3f}", f"{c.seconds['sqp']:.3f}"])
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--count", type=int, default=60)
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--out", default=None, help="CSV file of the cases")
     args = parser.parse_args(argv)
     cases = campaign(args.count, args.workers, args.first_seed)
+    if args.out:
+        write_csv(cases, args.out)
     print(table(cases))
+    print(counts(cases))
     statuses = {}
     for c in cases:
         for m, s in c.status.items():
