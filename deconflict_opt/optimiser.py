@@ -495,7 +495,12 @@ class _Search:
     def read(self, setup: SolveSetup, x):
         """``(separated, (courses, speeds))``, checked by the closest-approach formula."""
         self.boxes += [(setup.x0, setup.lbx, setup.ubx), (x, setup.lbx, setup.ubx)]
-        k, sp = self.problem.snapped(*self.nlp.unpack(x, self.problem.speed0))
+        theta, speed = self.nlp.unpack(x, self.problem.speed0)
+        k, sp = self.problem.snapped(theta, speed)
+        if not self.problem.separated(k, sp):  # snapping onto a bound can cross the boundary by rounding
+            raw = (self.problem.course0 + theta, speed)
+            if self.problem.separated(*raw):
+                return True, raw
         return self.problem.separated(k, sp), (k, sp)
 
 

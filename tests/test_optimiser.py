@@ -270,3 +270,13 @@ def test_inside_a_zone_is_lost_separation():
                     hazards=(KeepOutZone("Z", 0, 100, 400.0),))
     r = solve(enc)
     assert r.status is Status.LOSS_OF_SEPARATION and "zone Z" in r.reason
+
+
+def test_an_optimum_next_to_a_speed_bound_is_not_lost_to_snapping():
+    """Snapping a speed onto its bound moved this answer across the separation boundary by 1.3e-9 and
+    the cheaper passing side was thrown away (found by the dynamic campaign, seed 251)."""
+    from validation.dynamic import encounter, ideal
+
+    r = solve(ideal(encounter(251)))
+    assert r.status is Status.OPTIMAL and r.verify().ok
+    assert r.objective == pytest.approx(0.048614090765, rel=1e-6)
