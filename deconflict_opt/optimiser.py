@@ -376,9 +376,14 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     stats = SolverStats(method.value, iterations, build_time, solve_time, len(tried))
     if best is None:
         k, sp, reason = search.recovery
-        status = Status.NUMERICAL_ERROR if problem.separated(k, sp) and not model else Status.INFEASIBLE
+        status = Status.NUMERICAL_ERROR if problem.separated(k, sp) else Status.INFEASIBLE
         if status is Status.NUMERICAL_ERROR:
             reason = "a separated manoeuvre exists (returned) but no NLP solve converged from it"
+        failures = {a.status for a in tried} - {Status.INFEASIBLE}
+        if model and failures:  # the dynamic NLPs failed to converge: say so, not that none exists
+            status = Status.ITERATION_LIMIT if Status.ITERATION_LIMIT in failures else Status.NUMERICAL_ERROR
+            reason = (f"no dynamic NLP solve converged ({', '.join(sorted(a.status.value for a in tried))}); "
+                      f"returned: the instantaneous model's recovery motion")
         elif model:
             reason += " (recovery motion of the instantaneous model)"
         return _resolution(problem, status, reason, k, sp, float(nlp.objective(
