@@ -36,7 +36,7 @@ import casadi as ca
 import numpy as np
 
 from .dynamics import Motion, MotionKind
-from .formulation import CompiledNLP
+from .formulation import CompiledNLP, compiled
 
 UAV_PARAMETERS = ("x0", "y0", "k0", "v0", "omega", "tau", "kdrag", "v_p", "accel", "sigma",
                   "wk", "wv", "wt", "vbar", "abar")
@@ -232,12 +232,6 @@ def dip_margin(f, vbar, abar, h):
     return (vbar ** 2 + ((f + 1e-12) ** 0.5 + 1.5 * vbar * h) * abar) * h ** 2 / 4.0
 
 
-_BUILT: dict[DynamicStructure, DynamicNLP] = {}
-
-
 def dynamic_nlp_for(structure: DynamicStructure) -> tuple[DynamicNLP, bool]:
-    """The compiled NLP of a structure, built on first use in this process; ``(nlp, built_now)``."""
-    if structure in _BUILT:
-        return _BUILT[structure], False
-    nlp = _BUILT[structure] = DynamicNLP(structure)
-    return nlp, True
+    """The compiled dynamic NLP of a structure (see :func:`.formulation.compiled`)."""
+    return compiled(structure, DynamicNLP)

@@ -195,12 +195,17 @@ class InstantaneousNLP(CompiledNLP):
         speed[list(s.speed)] = x[nt:]
         return theta, speed
 
-_BUILT: dict[Structure, InstantaneousNLP] = {}
+_BUILT: dict = {}
+
+
+def compiled(structure, build) -> tuple[CompiledNLP, bool]:
+    """The NLP ``build(structure)``, built on first use in this process; ``(nlp, built_now)``."""
+    if structure in _BUILT:
+        return _BUILT[structure], False
+    nlp = _BUILT[structure] = build(structure)
+    return nlp, True
 
 
 def nlp_for(structure: Structure) -> tuple[InstantaneousNLP, bool]:
-    """The compiled NLP of a structure, built on first use in this process; ``(nlp, built_now)``."""
-    if structure in _BUILT:
-        return _BUILT[structure], False
-    nlp = _BUILT[structure] = InstantaneousNLP(structure)
-    return nlp, True
+    """The compiled instantaneous NLP of a structure (see :func:`compiled`)."""
+    return compiled(structure, InstantaneousNLP)
