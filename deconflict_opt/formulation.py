@@ -106,20 +106,27 @@ class CompiledNLP:
         return ca.Function("derivatives", [self._x, self._p, lam],
                            [self._f, ca.gradient(self._f, self._x), self._g, ca.jacobian(self._g, self._x), hess])
 
-    def ipopt(self, warm: bool) -> ca.Function:
-        """IPOPT solver (two variants: cold, and warm-started from previous multipliers)."""
+    def ipopt(self, warm: bool, monotone: bool = False) -> ca.Function:
+        """IPOPT solver: cold, warm-started from previous multipliers, or cold with a small fixed
+        barrier (the back-end's second try when the adaptive barrier runs out of iterations)."""
+        if monotone:
+            return self._ipopt_monotone
         return self._ipopt_warm if warm else self._ipopt_cold
 
-    def _make_ipopt(self, warm: bool) -> ca.Function:
+    @cached_property
+    def _ipopt_monotone(self) -> ca.Function:
+        return self._make_ipopt(False, {"ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-4})
+
+    def _make_ipopt(self, warm: bool, extra: dict | None = None) -> ca.Function:
         # no bound relaxation (IPOPT's default 1e-8 lets g <= 0 end slightly positive: a separation
         # deficit); tight constraint tolerance, since optima sit exactly on D_min = d_min
         opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-10,
                 "ipopt.constr_viol_tol": 1e-12, "ipopt.bound_relax_factor": 0.0,
-                "ipopt.max_iter": 200, "ipopt.mu_strategy": "adaptive"}
+                "ipopt.max_iter": 200, "ipopt.mu_strategy": "adaptive", **(extra or {})}
         if warm:
             opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
                          "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-6})
-        return ca.nlpsol("ipopt_warm" if warm else "ipopt", "ipopt",
+        return ca.nlpsol("ipopt_warm" if warm else "ipopt_monotone" if extra else "ipopt", "ipopt",
                          {"x": self._x, "p": self._p, "f": self._f, "g": self._g}, opts)
 
     @cached_property

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -21,11 +22,21 @@ STATUS = {
 
 
 def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None) -> BackendResult:
-    """One IPOPT solve of ``min f(x, p) s.t. g(x, p) <= ubg, lbx <= x <= ubx``."""
+    """One IPOPT solve of ``min f(x, p) s.t. g(x, p) <= ubg, lbx <= x <= ubx``; when the adaptive
+    barrier runs out of iterations, a second try from x0 with a small fixed (monotone) barrier."""
     warm = lam_g0 is not None and lam_x0 is not None
-    solver = nlp.ipopt(warm)
+    first = _run(nlp.ipopt(warm), nlp, x0, p, lbx, ubx, ubg, lam_g0 if warm else None, lam_x0 if warm else None)
+    if first.status is not Status.ITERATION_LIMIT:
+        return first
+    second = _run(nlp.ipopt(False, monotone=True), nlp, x0, p, lbx, ubx, ubg, None, None)
+    return dataclasses.replace(second, iterations=first.iterations + second.iterations,
+                               solve_time=first.solve_time + second.solve_time,
+                               reason=f"adaptive barrier: {first.reason}; monotone: {second.reason}")
+
+
+def _run(solver, nlp, x0, p, lbx, ubx, ubg, lam_g0, lam_x0) -> BackendResult:
     args = dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=ubg)
-    if warm:
+    if lam_g0 is not None:
         args.update(lam_g0=lam_g0, lam_x0=lam_x0)
     t = time.perf_counter()
     out = solver(**args)
