@@ -36,7 +36,7 @@ import casadi as ca
 import numpy as np
 
 from .dynamics import Motion, MotionKind
-from .formulation import CompiledNLP, compiled
+from .formulation import CompiledNLP, SeparationRows, compiled
 
 UAV_PARAMETERS = ("x0", "y0", "k0", "v0", "omega", "tau", "kdrag", "v_p", "accel", "sigma",
                   "wk", "wv", "wt", "vbar", "abar")
@@ -52,7 +52,7 @@ SAMPLES = 12
 
 
 @dataclass(frozen=True)
-class DynamicStructure:
+class DynamicStructure(SeparationRows):
     """What the compiled NLP depends on: each UAV's motion kind (None: it flies its programme),
     the number of keep-out zones and of sample intervals per window, and whether the entry window is
     sampled (else the entry transients must end by a time ``T_cap`` before which no pair can close to
@@ -66,15 +66,6 @@ class DynamicStructure:
     @property
     def n(self) -> int:
         return len(self.kinds)
-
-    @property
-    def pairs(self) -> tuple[tuple[int, int], ...]:
-        return tuple((a, b) for a in range(self.n) for b in range(a + 1, self.n))
-
-    @property
-    def rows(self) -> tuple[tuple[int, int], ...]:
-        """Pairs, then (UAV, -1) for every zone and UAV, as in the instantaneous structure."""
-        return self.pairs + tuple((i, -1) for _ in range(self.zones) for i in range(self.n))
 
     @property
     def variables(self) -> tuple[tuple[int, str], ...]:
@@ -133,9 +124,9 @@ class DynamicNLP(CompiledNLP):
                 t = lo + h * k
                 at = [self._at(motions[i], par[i], phase, t) for i in range(n)]
                 for q, (a, b) in enumerate(rows):
-                    sep.append(self._sampled(at, par, row_par[q], a, b, h))
-                    closest[q].append((ca.norm_2((at[b] if b >= 0 else ca.vertcat(row_par[q]["zx"], row_par[q]["zy"]))
-                                                 - at[a]), t))
+                    r = (at[b] if b >= 0 else ca.vertcat(row_par[q]["zx"], row_par[q]["zy"])) - at[a]
+                    sep.append(self._sampled(r, par, row_par[q], a, b, h))
+                    closest[q].append((ca.norm_2(r), t))
             start, end = (t1, x_lo) if phase == "entry" else (t2, None)
             for q, (a, b) in enumerate(rows):
                 r, w = self._legs(motions, par, row_par[q], a, b, start, phase)
@@ -144,15 +135,14 @@ class DynamicNLP(CompiledNLP):
                 tau = ca.fmin(tau, end - start) if end is not None else tau
                 closest[q].append((ca.norm_2(r - w * tau), start + tau))
         g = ca.vertcat(*order, *sep)
-        self.n_order = len(order)
         report = [ca.vertcat(*[m.time_loss() for m in moving]), ca.vertcat(*[m.offset() for m in moving]),
                   ca.vertcat(*[m.entry_end for m in moving]), ca.vertcat(*[m.exit_end for m in moving]),
-                  ca.vertcat(*[m.t_exit for m in moving]), ca.vertcat(*[m.evasion_start for m in moving]),
+                  ca.vertcat(*[m.evasion_start for m in moving]),
                   ca.vertcat(*[m.vel_e for m in moving])]
         nearest = [_nearest(c) for c in closest]
         report += [ca.vertcat(*[d for d, _ in nearest]), ca.vertcat(*[t for _, t in nearest])]
         self.report = ca.Function("report", [x, p], report, ["x", "p"],
-                                  ["time_loss", "offset", "entry_end", "exit_end", "exit", "evasion_start",
+                                  ["time_loss", "offset", "entry_end", "exit_end", "evasion_start",
                                    "evasion_velocity", "closest_distance", "closest_time"])
         # windows no longer than needed: a nudge of 1e-8 (the solvers see f ~ 1) on their scaled lengths
         windows = x[s.n_vars - 3:]
@@ -169,18 +159,15 @@ class DynamicNLP(CompiledNLP):
     def _at(motion, par, phase, t):
         """Position of a UAV at time t of a window (the programme line for a UAV that holds)."""
         if motion is None:
-            return ca.vertcat(par["x0"], par["y0"]) + par["v0"] * ca.vertcat(ca.sin(par["k0"]), ca.cos(par["k0"])) * t
+            return _programme(par, t)[0]
         return motion.entry_position(t) if phase == "entry" else motion.exit_position(t)
 
     @staticmethod
-    def _sampled(at, par, row, a, b, h):
-        """Sampled separation with the dip bound (module docstring), in units of d²."""
-        r = (at[b] if b >= 0 else ca.vertcat(row["zx"], row["zy"])) - at[a]
-        vbar = par[a]["vbar"] + (par[b]["vbar"] if b >= 0 else 0.0)
-        abar = par[a]["abar"] + (par[b]["abar"] if b >= 0 else 0.0)
+    def _sampled(r, par, row, a, b, h):
+        """Sampled separation (relative position r) with the dip bound (module docstring), in units of d²."""
         f = ca.dot(r, r)
         d2 = row["d"] ** 2
-        return (d2 + dip_margin(f, vbar, abar, h) - f) / d2
+        return (d2 + dip_margin(f, _row_sum(par, a, b, "vbar"), _row_sum(par, a, b, "abar"), h) - f) / d2
 
     @staticmethod
     def _legs(motions, par, row, a, b, t, phase):
@@ -189,8 +176,7 @@ class DynamicNLP(CompiledNLP):
         def line(i):
             m = motions[i]
             if m is None or phase is None:
-                v = par[i]["v0"] * ca.vertcat(ca.sin(par[i]["k0"]), ca.cos(par[i]["k0"]))
-                return ca.vertcat(par[i]["x0"], par[i]["y0"]) + v * t, v
+                return _programme(par[i], t)
             start, v = (m.evasion_start, m.vel_e) if phase == "entry" else (m.final_start, m.vel0)
             return start + v * t, v
 
@@ -206,8 +192,7 @@ class DynamicNLP(CompiledNLP):
         f = ca.dot(r, r)
         root = ca.sqrt(ca.fmax(f - d * d, 1e-9 * d * d))  # clamped off 0: no infinite slope
         margin = side * (w[0] * (r[1] * root + side * r[0] * d) - w[1] * (r[0] * root - side * r[1] * d))
-        vbar = par[a]["vbar"] + (par[b]["vbar"] if b >= 0 else 0.0)
-        return margin / (f * vbar)
+        return margin / (f * _row_sum(par, a, b, "vbar"))
 
     def pack(self, uav: dict[str, np.ndarray], rows: dict[str, np.ndarray], scale: np.ndarray, entry_cap: float,
              objective_scale: float) -> np.ndarray:
@@ -216,6 +201,17 @@ class DynamicNLP(CompiledNLP):
         return np.concatenate([np.concatenate([np.asarray(uav[k], dtype=float) for k in UAV_PARAMETERS]),
                                np.concatenate([np.asarray(rows[k], dtype=float) for k in ROW_PARAMETERS]),
                                np.asarray(scale, dtype=float), [entry_cap, objective_scale]])
+
+
+def _programme(par, t):
+    """Position at time t and velocity of a UAV flying its programme."""
+    v = par["v0"] * ca.vertcat(ca.sin(par["k0"]), ca.cos(par["k0"]))
+    return ca.vertcat(par["x0"], par["y0"]) + v * t, v
+
+
+def _row_sum(par, a, b, key):
+    """A bound of a row's relative motion: the sum over its UAVs (a zone, b < 0, does not move)."""
+    return par[a][key] + (par[b][key] if b >= 0 else 0.0)
 
 
 def _nearest(candidates):

@@ -11,9 +11,10 @@ from __future__ import annotations
 
 import math
 import time
+
 import numpy as np
 
-from .dynamic_formulation import DynamicStructure, dynamic_nlp_for
+from .dynamic_formulation import UAV_PARAMETERS, DynamicStructure, dynamic_nlp_for
 from .dynamics import PASSIVE_FLOOR, SETTLE_LAGS, MotionKind, transient_duration
 from .errors import InvalidInputError
 from .formulation import SolveSetup
@@ -58,16 +59,14 @@ class DynamicModel:
         enc = problem.encounter
         uavs = enc.uavs
         self.n = len(uavs)
-        r = np.array([weights.responsibility.get(u.name, 1.0) for u in uavs])
-        self.time_weight = weights.time / r
-        self.speed_hi_bound = np.maximum(problem.speed0, problem.speed_hi)
-        self.uav = {name: np.zeros(self.n) for name in ("x0", "y0", "k0", "v0", "omega", "tau", "kdrag", "v_p",
-                                                         "accel", "sigma", "wk", "wv", "wt", "vbar", "abar")}
+        time_weight = weights.time / np.array([weights.responsibility.get(u.name, 1.0) for u in uavs])
+        fastest = np.maximum(problem.speed0, problem.speed_hi)
+        self.uav = {name: np.zeros(self.n) for name in UAV_PARAMETERS}
         for i, u in enumerate(uavs):
             v = u.vehicle
             turns, changes = u.can_turn, u.can_change_speed
             omega = math.radians(v.max_turn_rate_deg_s) if turns else 1.0
-            vbar = self.speed_hi_bound[i] if changes else u.speed
+            vbar = fastest[i] if changes else u.speed
             brake = v.braking
             decel = 0.0
             if changes:
@@ -77,19 +76,18 @@ class DynamicModel:
             values = dict(x0=u.x, y0=u.y, k0=problem.course0[i], v0=u.speed, omega=omega, tau=v.turn_lag,
                           kdrag=brake.mu / brake.mass if brake else 1.0, v_p=brake.v_p if brake else 1.0,
                           accel=v.max_accel if changes else 1.0, sigma=1.0, wk=problem.course_weight[i],
-                          wv=problem.speed_weight[i], wt=self.time_weight[i], vbar=vbar,
+                          wv=problem.speed_weight[i], wt=time_weight[i], vbar=vbar,
                           abar=(vbar * omega if turns else 0.0) + decel)
             for name, value in values.items():
                 self.uav[name][i] = value
         rows = problem.structure.rows
-        zone = [problem.zones[(q - len(problem.structure.pairs)) // self.n] if b < 0 else None
-                for q, (_, b) in enumerate(rows)]
+        zone = problem.row_zones
         rows_d = np.array([z.radius if z else enc.d_min for z in zone])
         closing = np.array([self.uav["vbar"][a] + (self.uav["vbar"][b] if b >= 0 else 0.0) for a, b in rows])
         distance = np.array([pair.distance for pair in problem.pair_objects])
         self.entry_cap = float(np.min((distance - rows_d) / np.maximum(closing, 1e-12)))
         self.time_scale = float(np.max(distance / np.maximum(closing, 1e-12)))  # time to close the largest gap
-        self.rows = dict(d=np.array([z.radius if z else enc.d_min for z in zone]),
+        self.rows = dict(d=rows_d,
                          zx=np.array([z.x if z else 0.0 for z in zone]), zy=np.array([z.y if z else 0.0 for z in zone]),
                          side_e=np.ones(len(rows)), side_f=np.ones(len(rows)))
 
@@ -103,9 +101,9 @@ class DynamicModel:
         return "active" if u.vehicle.braking is not None else "ramp_down"
 
     def kinds(self, laws) -> tuple:
-        uavs = self.problem.encounter.uavs
-        return tuple(MotionKind(u.can_turn, u.vehicle.turn_lag > 0.0, law) if u.can_turn or law != "hold" else None
-                     for u, law in zip(uavs, laws))
+        """Each UAV's motion kind for its speed law (None for a UAV that holds its programme)."""
+        kinds = (MotionKind(u.can_turn, u.vehicle.turn_lag > 0.0, law) for u, law in zip(self.problem.encounter.uavs, laws))
+        return tuple(k if k.manoeuvres else None for k in kinds)
 
     def setup(self, theta, speed, sides, laws=None, exit_lag: float = 1.0) -> SolveSetup:
         """NLP, start, parameters and bounds for a start motion, its passing sides and speed laws.
@@ -172,13 +170,14 @@ class DynamicModel:
         exits = [k for k, (_, name) in enumerate(structure.variables) if name == "t_exit"]
         x = x0.copy()
         x[exits] = 0.0
-        report = nlp.report(x, p)
-        t1 = float(np.max(np.array(report[2])))
+        report = nlp.report(x=x, p=p)
+        t1 = float(np.max(np.array(report["entry_end"])))
         later = t1
         enc = self.problem.encounter
         pos = np.array([[u.x, u.y] for u in enc.uavs])
         vel = np.array([[u.speed * math.sin(k), u.speed * math.cos(k)] for u, k in zip(enc.uavs, self.problem.course0)])
-        starts, vels = np.array(report[5]).reshape(-1, 2), np.array(report[6]).reshape(-1, 2)
+        starts = np.array(report["evasion_start"]).reshape(-1, 2)
+        vels = np.array(report["evasion_velocity"]).reshape(-1, 2)
         for j, i in enumerate(structure.moving):
             pos[i], vel[i] = starts[j], vels[j]
         for a, b in structure.pairs:
@@ -187,7 +186,7 @@ class DynamicModel:
             if ww > 0.0:
                 later = max(later, -float(r @ w) / ww)
         x[exits] = (later + lag * t1) / self.time_scale
-        t2 = float(np.max(np.array(nlp.report(x, p)[3])))
+        t2 = float(np.max(np.array(nlp.report(x=x, p=p)["exit_end"])))
         x[-3:] = np.array([t1, later + lag * t1, t2]) / self.time_scale
         return x
 
@@ -205,12 +204,12 @@ class DynamicModel:
         for k, (i, name) in enumerate(structure.variables):
             if i >= 0:
                 out[name][i] = x[k] * setup.scale[k]
-        report = setup.nlp.report(x, setup.p)
-        moving = structure.moving
-        for key, j in (("time_loss", 0), ("offset", 1)):
+        report = setup.nlp.report(x=x, p=setup.p)
+        for key in ("time_loss", "offset"):
             out[key] = np.zeros(self.n)
-            out[key][list(moving)] = np.array(report[j]).ravel()
+            out[key][list(structure.moving)] = np.array(report[key]).ravel()
         out["laws"] = setup.laws
-        out["closest"] = (np.array(report[7]).ravel(), np.array(report[8]).ravel())  # per row, planned
+        out["closest"] = (np.array(report["closest_distance"]).ravel(),  # per row, planned
+                          np.array(report["closest_time"]).ravel())
         return out
 

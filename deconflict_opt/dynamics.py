@@ -84,7 +84,7 @@ class MotionKind:
         return self.turns or self.speed_law != "hold"
 
 
-def speed_transient(law: str, v0, v_e, s, kdrag, v_p, accel):
+def speed_transient(law: str, v0, s, kdrag, v_p, accel):
     """Speed ``s`` seconds after the onset (``0 <= s <=`` :func:`transient_duration`)."""
     if law == "active":
         r, phi = v0 / v_p, kdrag * v_p * s
@@ -195,7 +195,7 @@ class Motion:
         if law == "hold":
             return v0 + 0.0 * t
         s = ca.fmin(ca.fmax(t - self.t_b, 0.0), self.brake_time)
-        braking = speed_transient(law, v0, self.v_e, s, p["kdrag"], p["v_p"], p["accel"])
+        braking = speed_transient(law, v0, s, p["kdrag"], p["v_p"], p["accel"])
         back = self.v_e + ca.sign(v0 - self.v_e) * p["accel"] * ca.fmin(ca.fmax(t - self.t_exit, 0.0),
                                                                         self.return_time)
         if phase == "entry":

@@ -23,17 +23,11 @@ import casadi as ca
 import numpy as np
 
 
-@dataclass(frozen=True)
-class Structure:
-    """What the compiled NLP depends on."""
+class SeparationRows:
+    """The separation constraints of a structure of ``n`` UAVs and ``zones`` keep-out zones (both models)."""
 
-    turn: tuple[bool, ...]
-    speed: tuple[bool, ...]
-    zones: int = 0
-
-    @property
-    def n(self) -> int:
-        return len(self.turn)
+    n: int
+    zones: int
 
     @property
     def pairs(self) -> tuple[tuple[int, int], ...]:
@@ -44,6 +38,19 @@ class Structure:
         """One separation constraint each: the pairs, then (UAV, -1) for every keep-out zone and UAV
         (a zone is a motionless obstacle)."""
         return self.pairs + tuple((i, -1) for _ in range(self.zones) for i in range(self.n))
+
+
+@dataclass(frozen=True)
+class Structure(SeparationRows):
+    """What the compiled NLP depends on."""
+
+    turn: tuple[bool, ...]
+    speed: tuple[bool, ...]
+    zones: int = 0
+
+    @property
+    def n(self) -> int:
+        return len(self.turn)
 
     @property
     def n_vars(self) -> int:

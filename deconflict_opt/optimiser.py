@@ -92,6 +92,8 @@ class _Problem:
         self.speed_bounds = tuple(zip(lo.tolist(), hi.tolist()))
         self.limits = limits
         # one relative-form Pair per constraint row: UAV pairs, then (UAV, zone) with the zone motionless
+        self.row_zones = [None] * len(self.structure.pairs) + [z for z in self.zones for _ in uavs]
+        """The keep-out zone of each constraint row (None for a pair of UAVs)."""
         self.pair_objects = [encounter.pair(a, b) for a, b in self.structure.pairs]
         self.pair_objects += [encounter.zone_pair(i, z) for z in self.zones for i in range(len(uavs))]
         self.row_names = [f"{self.names[a]}-{self.names[b]}" for a, b in self.structure.pairs]
@@ -410,13 +412,12 @@ def _dynamic_resolution(problem, motion, objective, stats, alternatives, warm) -
                                     float(motion["t_exit"][i]), float(wrap_pm180_deg(math.degrees(theta)))))
     names = problem.names
     distance, when = motion["closest"]
-    rows = [PairSeparation(problem.names[a], problem.names[b] if b >= 0 else "", float(d), float(t))
-            for (a, b), d, t in zip(problem.structure.rows, distance, when)]
+    rows = [PairSeparation(names[a], names[b] if b >= 0 else zone.name, float(d), float(t))
+            for (a, b), zone, d, t in zip(problem.structure.rows, problem.row_zones, distance, when)]
     pairs = len(problem.structure.pairs)
-    zones = [dataclasses.replace(r, second=problem.zones[(q // len(names))].name) for q, r in enumerate(rows[pairs:])]
     return Resolution(Status.OPTIMAL, "", enc, tuple(manoeuvres), tuple(rows[:pairs]),
                       dict(zip(names, motion["time_loss"].tolist())), float(objective), stats, tuple(alternatives),
-                      problem.speed_bounds, problem.limits.max_course_change_deg, tuple(zones), warm,
+                      problem.speed_bounds, problem.limits.max_course_change_deg, tuple(rows[pairs:]), warm,
                       dict(zip(names, motion["offset"].tolist())), True)
 
 
@@ -589,7 +590,7 @@ def _recovery(problem: _Problem, nlp, boxes) -> tuple[np.ndarray, np.ndarray, st
     row = int(np.argmin(problem.clearance_ratios(k, sp)))
     a, b = problem.structure.rows[row]
     required = problem.pair_objects[row].d_min
-    other = names[b] if b >= 0 else f"zone {problem.zones[(row - len(problem.structure.pairs)) // len(names)].name}"
+    other = names[b] if b >= 0 else f"zone {problem.row_zones[row].name}"
     scale = np.maximum(1.0, np.abs(ubx - lbx))
     binding, i_x = [], 0
     for i, name in enumerate(names):
