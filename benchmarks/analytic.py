@@ -37,6 +37,19 @@ def median_time(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
+def record(title: str, rows: list[tuple[str, str, str]], quick: bool, path: Path) -> None:
+    """Print a benchmark's table under a header naming the machine and date; write it to ``path``
+    unless it is a quick (smoke) run."""
+    width = max(len(r[0]) for r in rows)
+    lines = [f"# {title} ({time.strftime('%Y-%m-%d')}, {platform.machine()}, Python {platform.python_version()}, "
+             f"numpy {np.__version__}){' [quick]' if quick else ''}"]
+    out = "\n".join(lines + [f"{name.ljust(width)} | {value} | {note}" for name, value, note in rows])
+    print(out)
+    if not quick:
+        path.parent.mkdir(exist_ok=True)
+        path.write_text(out + "\n")
+
+
 def naive_cpa(rx, ry, ux, uy):
     """Baseline: the textbook one-shot kernel (no chunking)."""
     uu = ux * ux + uy * uy
@@ -121,16 +134,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="smaller sizes (a smoke run, not for the record)")
     args = parser.parse_args(argv)
-    rows = run(args.quick)
-    width = max(len(r[0]) for r in rows)
-    text = [f"# analytic benchmarks ({time.strftime('%Y-%m-%d')}, {platform.machine()}, Python "
-            f"{platform.python_version()}, numpy {np.__version__}, one thread){' [quick]' if args.quick else ''}"]
-    text += [f"{name.ljust(width)} | {value} | {ratio}" for name, value, ratio in rows]
-    out = "\n".join(text)
-    print(out)
-    if not args.quick:
-        RESULTS.parent.mkdir(exist_ok=True)
-        RESULTS.write_text(out + "\n")
+    record("analytic benchmarks, one thread", run(args.quick), args.quick, RESULTS)
     return 0
 
 

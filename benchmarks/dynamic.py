@@ -13,7 +13,6 @@
 from __future__ import annotations
 
 import argparse
-import platform
 import time
 import warnings
 from pathlib import Path
@@ -21,7 +20,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from benchmarks.analytic import median_time
+from benchmarks.analytic import median_time, record
 from deconflict_opt import Limits, Weights, optimiser, solve
 from deconflict_opt.backends import ipopt, sqp
 from deconflict_opt.dynamic_problem import DynamicModel
@@ -95,15 +94,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args(argv)
-    rows = run(args.quick)
-    width = max(len(r[0]) for r in rows)
-    lines = [f"# benchmarks.dynamic on {platform.machine()} / Python {platform.python_version()}, "
-             f"{time.strftime('%Y-%m-%d')}; one process, medians"]
-    lines += [f"{a:<{width}}  {b}  ({c})" if c else f"{a:<{width}}  {b}" for a, b, c in rows]
-    text = "\n".join(lines)
-    print(text)
-    if not args.quick:
-        RESULTS.write_text(text + "\n")
+    record("dynamic-model benchmarks, one process, medians", run(args.quick), args.quick, RESULTS)
     return 0
 
 

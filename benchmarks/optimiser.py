@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import platform
 import statistics
 import time
 import warnings
@@ -17,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.analytic import median_time
+from benchmarks.analytic import median_time, record
 from deconflict_opt import KNOT, NMI, Encounter, Pair, Vehicle, Weights, solve
 from deconflict_opt.formulation import InstantaneousNLP, Structure
 from deconflict_opt.analytic.nearest import _course_stationary_points as memo
@@ -84,14 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args(argv)
-    rows = run(args.quick)
-    width = max(len(r[0]) for r in rows)
-    out = "\n".join([f"# optimiser benchmarks ({time.strftime('%Y-%m-%d')}, {platform.machine()}, Python "
-                     f"{platform.python_version()}, numpy {np.__version__}){' [quick]' if args.quick else ''}"]
-                    + [f"{a.ljust(width)} | {b} | {c}" for a, b, c in rows])
-    print(out)
-    if not args.quick:
-        RESULTS.write_text(out + "\n")
+    record("optimiser benchmarks", run(args.quick), args.quick, RESULTS)
     return 0
 
 
