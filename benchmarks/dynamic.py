@@ -3,16 +3,20 @@
 ``python -m benchmarks.dynamic [--quick]`` prints the table and writes it to
 ``benchmarks/results/dynamic.txt``:
 
-- latency of ``solve`` for 2 and 3 UAVs (the ``paper`` vehicle: turn rate with lag, braking),
-  warm-started from the previous Resolution, build excluded (reported apart);
-- one NLP (one discrete choice, from the analytic start) solved by IPOPT, by the SQP method and by
-  ``scipy.optimize.minimize(method="SLSQP")`` with the same exact gradients;
+- latency of ``solve`` for 2 and 3 UAVs (the ``paper`` vehicle: turn rate with lag, braking), build
+  excluded (reported apart): the whole enumeration cold, and the re-planning solve one sensor update
+  later (every position moved by about 1% of d_min) warm-started from the previous Resolution with
+  ``keep_choice=True``;
+- one NLP solved by IPOPT, by the SQP method and by ``scipy.optimize.minimize(method="SLSQP")`` with
+  the same exact gradients, from the same start: cold (the first analytic start's choice) and warm
+  (the re-planning NLP, from the previous solution);
 - iterations with and without the warm start.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 import warnings
 from pathlib import Path
@@ -40,6 +44,22 @@ def _one_nlp(enc):
     return model.setup(theta, speed, sides)
 
 
+def _moved(enc, seed: int = 0):
+    """The encounter one sensor update later: every position moved by about 1% of d_min."""
+    rng = np.random.default_rng(seed)
+    step = 0.01 * enc.d_min
+    return dataclasses.replace(enc, uavs=tuple(dataclasses.replace(u, x=u.x + rng.normal(0, step),
+                                                                   y=u.y + rng.normal(0, step)) for u in enc.uavs))
+
+
+def _replan_nlp(enc, previous):
+    """Setup of the re-planning NLP: the previous Resolution's choice, from its solution."""
+    problem = optimiser._Problem(enc, Weights(), Limits())
+    _, theta, speed, _, _ = optimiser._guess_start(problem, previous)
+    warm = previous.warm
+    return DynamicModel(problem, Weights()).setup(theta, speed, warm["sides"], warm["laws"], warm["exit_lag"], warm)
+
+
 def _slsqp(setup):
     from scipy.optimize import minimize
 
@@ -64,24 +84,44 @@ def _rows(n: int, seed: int, reps: int) -> list[tuple[str, str, str]]:
     rows = [(f"{n} UAVs: first solve (builds its NLP structures)", f"{1e3 * (time.perf_counter() - t):.0f} ms",
              f"build {1e3 * first.stats.build_time:.0f} ms")]
     cold = median_time(lambda: solve(enc), reps)
-    warm = median_time(lambda: solve(enc, warm_start=first), reps)
-    again = solve(enc, warm_start=first)
-    rows.append((f"{n} UAVs: solve, ipopt", f"median {1e3 * cold:.0f} ms cold, {1e3 * warm:.0f} ms warm",
-                 f"{first.stats.iterations} -> {again.stats.iterations} iterations over "
-                 f"{first.stats.starts} -> {again.stats.starts} starts; target 5 ms"))
-    rows.append((f"{n} UAVs: solve, sqp/osqp", f"median {1e3 * median_time(lambda: solve(enc, method='sqp'), reps):.0f} ms", ""))
-    setup = _one_nlp(enc)
-    args = (setup.nlp, setup.x0, setup.p, setup.lbx, setup.ubx, 0.0)
+    rows.append((f"{n} UAVs: solve, all starts, cold", f"ipopt {1e3 * cold:.0f} ms, sqp/osqp "
+                 f"{1e3 * median_time(lambda: solve(enc, method='sqp'), reps):.0f} ms",
+                 f"{first.stats.iterations} iterations over {first.stats.starts} starts"))
+    moved = _moved(enc)
+    full = solve(moved)
+    rows += [_replan_row(n, enc, moved, full, method, qp, reps)
+             for method, qp in (("ipopt", "osqp"), ("sqp", "osqp"), ("sqp", "daqp"))]
+    rows += [_nlp_row(n, kind, setup, mult, reps)
+             for kind, setup, mult in (("cold", _one_nlp(enc), {}), ("warm", _replan_nlp(moved, first), first.warm))]
+    return rows
+
+
+def _replan_row(n, enc, moved, full, method, qp, reps):
+    """Latency of the re-planning solve of ``moved`` from the same method's Resolution of ``enc``."""
+    previous = solve(enc, method=method, qp_solver=qp)
+
+    def replan():
+        return solve(moved, method=method, qp_solver=qp, warm_start=previous, keep_choice=True)
+
+    again, latency = replan(), median_time(replan, reps)
+    return (f"{n} UAVs: re-planning solve, {method}" + (f"/{qp}" if method == "sqp" else ""),
+            f"median {1e3 * latency:.1f} ms", f"{again.stats.iterations} iterations, {again.stats.starts} start; "
+            f"objective / full enumeration's - 1 = {again.objective / full.objective - 1:.1e}; target 5 ms")
+
+
+def _nlp_row(n, kind, setup, mult, reps):
+    """One NLP from one start (with its multipliers when warm) by each solver, SLSQP included."""
+    args = (setup.nlp, setup.x0, setup.p, setup.lbx, setup.ubx, 0.0, mult.get("lam_g"), mult.get("lam_x"))
     timings = {"ipopt": median_time(lambda: ipopt.solve(*args), reps),
                "sqp/osqp": median_time(lambda: sqp.solve(*args), reps),
                "sqp/daqp": median_time(lambda: sqp.solve(*args, qp_solver="daqp"), reps),
                "SLSQP": median_time(lambda: _slsqp(setup), reps)}
-    best, other = ipopt.solve(*args).objective, float(setup.nlp.objective(_slsqp(setup).x, setup.p))
-    rows.append((f"{n} UAVs: one NLP ({setup.x0.size} variables, {setup.nlp.constraints.size1_out(0)} constraints)",
-                 ", ".join(f"{k} {1e3 * v:.1f} ms" for k, v in timings.items()),
-                 f"SLSQP/ipopt time ratio {timings['SLSQP'] / timings['ipopt']:.2f} (target >= 3); "
-                 f"objectives differ by {abs(best - other) / best:.1e}"))
-    return rows
+    fastest = min((k for k in timings if k != "SLSQP"), key=timings.get)
+    best, other = sqp.solve(*args, qp_solver="daqp").objective, float(setup.nlp.objective(_slsqp(setup).x, setup.p))
+    return (f"{n} UAVs: one NLP, {kind} ({setup.x0.size} variables, {setup.nlp.constraints.size1_out(0)} constraints)",
+            ", ".join(f"{k} {1e3 * v:.1f} ms" for k, v in timings.items()),
+            f"SLSQP/{fastest} time ratio {timings['SLSQP'] / timings[fastest]:.2f} (target >= 3); "
+            f"objectives differ by {abs(best - other) / best:.1e}")
 
 
 def run(quick: bool) -> list[tuple[str, str, str]]:

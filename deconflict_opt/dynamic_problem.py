@@ -105,11 +105,13 @@ class DynamicModel:
         kinds = (MotionKind(u.can_turn, u.vehicle.turn_lag > 0.0, law) for u, law in zip(self.problem.encounter.uavs, laws))
         return tuple(k if k.manoeuvres else None for k in kinds)
 
-    def setup(self, theta, speed, sides, laws=None, exit_lag: float = 1.0) -> SolveSetup:
+    def setup(self, theta, speed, sides, laws=None, exit_lag: float = 1.0, previous: dict | None = None
+              ) -> SolveSetup:
         """NLP, start, parameters and bounds for a start motion, its passing sides and speed laws.
 
         The solver sees scaled variables (physical / scale): times over the programme's time scale,
-        speeds over each UAV's largest speed, course changes in radians.
+        speeds over each UAV's largest speed, course changes in radians. ``previous`` (a Resolution's
+        warm data) of the same structure gives the start, the final legs' sides and the objective scale.
         """
         problem = self.problem
         laws = tuple(self.law(i, s) for i, s in enumerate(speed)) if laws is None else tuple(laws)
@@ -131,6 +133,10 @@ class DynamicModel:
         def pack(rows, objective_scale=1.0):
             return nlp.pack(uav, rows, scale, self.entry_cap, objective_scale)
 
+        if previous is not None and previous["key"][1][0] == structure:
+            rows["side_f"] = np.array(previous["key"][1][2])
+            return SolveSetup(nlp, np.clip(previous["x"], lbx, ubx), pack(rows, previous["p"][-1]), lbx, ubx,
+                              (structure, windows, tuple(rows["side_f"]), exit_lag), laws, scale)
         x0 = self._exit_guess(nlp, structure, x0, pack(rows), exit_lag)
         finals = []
         for side in (1.0, -1.0):  # the final legs' side: the one with the smaller margin at the start

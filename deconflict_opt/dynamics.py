@@ -228,14 +228,17 @@ class Motion:
             kinks, start, vel_before, vel_after = self.entry_kinks, self.p0, self.vel0, self.vel_e
         else:
             kinks, start, vel_before, vel_after = self.exit_kinks, self.evasion_start, self.vel_e, self.vel0
-        pos = start + vel_before * ca.fmin(t, kinks[0])
+        # if_else, not fmin/fmax, at the two ends: each piece is kinked where t meets a kink and only
+        # their sum is smooth; CasADi's fmin/fmax split a tie's derivative half-half between their
+        # arguments, which breaks the sum's derivative when the optimum puts a sample time on a kink
+        pos = start + vel_before * ca.if_else(t <= kinks[0], t, kinks[0])
         last = kinks[0]
         for hi, whole in zip(kinks[1:], self._interval_integrals(phase)):
             pos += ca.if_else(hi <= t, whole, ca.SX.zeros(2))
             last = ca.if_else(hi <= t, hi, last)
         pos += ca.if_else(ca.logic_and(kinks[0] < t, t < kinks[-1]), self._gauss(last, ca.fmin(t, kinks[-1]), phase),
                           ca.SX.zeros(2))
-        return pos + vel_after * ca.fmax(t - kinks[-1], 0.0)
+        return pos + vel_after * ca.if_else(t >= kinks[-1], t - kinks[-1], 0.0)
 
     def entry_position(self, t):
         """Position at ``0 <= t`` during the entry transient (exact until the exit)."""

@@ -16,6 +16,8 @@ structure (number of UAVs, which may turn, which may change speed) serves every 
 
 from __future__ import annotations
 
+import functools
+import time
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -90,10 +92,25 @@ class SolveSetup:
     scale: np.ndarray | None = None
 
 
+def _built_lazily(method):
+    """A cached property of a :class:`CompiledNLP` whose first evaluation (a solver or derivative
+    build) is timed into ``lazy_build_time``, so that solves can report it as build, not solve, time."""
+    @functools.wraps(method)
+    def timed(self):
+        start = time.perf_counter()
+        value = method(self)
+        self.lazy_build_time += time.perf_counter() - start
+        return value
+    return cached_property(timed)
+
+
 class CompiledNLP:
     """An NLP ``min f(x, p) s.t. g(x, p) <= 0, lbx <= x <= ubx`` as compiled CasADi functions, with the
     solvers built on it once (IPOPT cold and warm, CasADi's sqpmethod) and the exact derivatives used
     by the SQP back-end. Subclasses build the expressions and call :meth:`_compile`."""
+
+    lazy_build_time = 0.0
+    """Seconds spent building the solvers and derivatives, each on its first use."""
 
     def _compile(self, x, p, f, scale, g, regularisation=0.0) -> None:
         # the solvers see f / scale, scale ~ the objective at the start: IPOPT's tolerances are
@@ -103,15 +120,18 @@ class CompiledNLP:
         self.objective = ca.Function("f", [x, p], [f])
         self.scaled_objective = ca.Function("f_scaled", [x, p], [self._f])
         self.constraints = ca.Function("g", [x, p], [g])
+        self.values = ca.Function("values", [x, p], [self._f, g])  # what the SQP's merit needs, in one call
 
-    @cached_property
+    @_built_lazily
     def derivatives(self) -> ca.Function:
         """``(x, p, λ) -> (f, ∇f, g, ∂g/∂x, ∇²L)`` for the SQP method (exact Hessian of the Lagrangian)."""
         lam = ca.SX.sym("lam", self._g.numel())
         lagrangian = self._f + ca.dot(lam, self._g)
         hess, _ = ca.hessian(lagrangian, self._x)
+        # common subexpressions eliminated: a few seconds once per structure, 25-50% off every evaluation
         return ca.Function("derivatives", [self._x, self._p, lam],
-                           [self._f, ca.gradient(self._f, self._x), self._g, ca.jacobian(self._g, self._x), hess])
+                           [self._f, ca.gradient(self._f, self._x), self._g, ca.jacobian(self._g, self._x), hess],
+                           {"cse": True})
 
     def ipopt(self, warm: bool, monotone: bool = False) -> ca.Function:
         """IPOPT solver: cold, warm-started from previous multipliers, or cold with a small fixed
@@ -120,7 +140,7 @@ class CompiledNLP:
             return self._ipopt_monotone
         return self._ipopt_warm if warm else self._ipopt_cold
 
-    @cached_property
+    @_built_lazily
     def _ipopt_monotone(self) -> ca.Function:
         return self._make_ipopt(False, {"ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-4})
 
@@ -136,7 +156,7 @@ class CompiledNLP:
         return ca.nlpsol("ipopt_warm" if warm else "ipopt_monotone" if extra else "ipopt", "ipopt",
                          {"x": self._x, "p": self._p, "f": self._f, "g": self._g}, opts)
 
-    @cached_property
+    @_built_lazily
     def sqpmethod(self) -> ca.Function:
         """CasADi's SQP with the active-set QP solver qrqp (quiet, tight tolerances)."""
         quiet = {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False}
@@ -145,11 +165,11 @@ class CompiledNLP:
                           "print_header": False, "print_status": False, "tol_pr": 1e-12, "tol_du": 1e-12,
                           "max_iter": 30, "error_on_fail": False})
 
-    @cached_property
+    @_built_lazily
     def _ipopt_cold(self) -> ca.Function:
         return self._make_ipopt(False)
 
-    @cached_property
+    @_built_lazily
     def _ipopt_warm(self) -> ca.Function:
         return self._make_ipopt(True)
 

@@ -310,7 +310,8 @@ def _resolution(problem, status, reason, k, speed, objective, stats, alternative
 
 
 def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: Weights | None = None,
-          limits: Limits | None = None, warm_start=None, qp_solver: str = "osqp") -> Resolution:
+          limits: Limits | None = None, warm_start=None, qp_solver: str = "osqp", keep_choice: bool = False
+          ) -> Resolution:
     """Choose the coordinated manoeuvre of an encounter (instantaneous manoeuvres at t = 0).
 
     Parameters
@@ -326,9 +327,15 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     limits : Limits
         Largest course change and the speed factors (default: any course, braking only).
     warm_start : Resolution or mapping of name to (course_deg, speed), optional
-        An extra start, tried with the analytic ones.
+        An extra start, tried with the analytic ones; a Resolution's solution and multipliers warm-start
+        the solver on its own discrete choice.
     qp_solver : str
         The qpsolvers back-end of the SQP method.
+    keep_choice : bool
+        Real-time re-planning: re-solve only the discrete choice of ``warm_start`` (a Resolution: its
+        passing sides, braking modes and exit timing) from its solution. It keeps the previous sides
+        (no flip-flop between updates) and gives up the enumeration's guarantee of the best choice;
+        when that one solve gives no checked optimum, the whole enumeration runs.
 
     Returns
     -------
@@ -366,15 +373,19 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     t_build = time.perf_counter()
     nlp, built = nlp_for(problem.structure)  # the dynamic model uses it for its recovery motion
     build_time = time.perf_counter() - t_build
-    starts = _analytic_starts(problem) + ([_guess_start(problem, warm_start)] if warm_start is not None else [])
-    starts.append(("programme", zero, speed0.copy(), {}, False))
     warm = warm_start.warm if isinstance(warm_start, Resolution) else {}
+    if keep_choice and "x" not in warm:
+        raise InvalidInputError(f"keep_choice needs warm_start = an optimal Resolution, got {warm_start!r}")
     model = DynamicModel(problem, weights) if problem.dynamic else None
     search = (_DynamicSearch(problem, nlp, _backend(method, qp_solver), warm, model) if model
               else _Search(problem, nlp, _backend(method, qp_solver), warm))
-    best = search.run(starts)
+    best = search.replan(_guess_start(problem, warm_start)) if keep_choice else None
+    if best is None:
+        starts = _analytic_starts(problem) + ([_guess_start(problem, warm_start)] if warm_start is not None else [])
+        starts.append(("programme", zero, speed0.copy(), {}, False))
+        best = search.run(starts)
     tried, iterations, solve_time = search.tried, search.iterations, search.solve_time
-    build_time = (build_time if built else 0.0) + (model.build_time if model else 0.0)
+    build_time = (build_time if built else 0.0) + (model.build_time if model else 0.0) + search.build_time
     stats = SolverStats(method.value, iterations, build_time, solve_time, len(tried))
     if best is None:
         k, sp, reason = search.recovery
@@ -391,7 +402,8 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
         return _resolution(problem, status, reason, k, sp, float(nlp.objective(
             nlp.decision(wrap_pi(k - course0), sp), problem.parameters(tried[0].sides))), stats, tried)
     objective, motion, res, sides, setup = best
-    warm = {"key": (sides, setup.key), "lam_g": res.lam_g, "lam_x": res.lam_x}
+    warm = {"key": (sides, setup.key), "lam_g": res.lam_g, "lam_x": res.lam_x, "x": res.x, "sides": sides,
+            "laws": setup.laws or None, "exit_lag": setup.key[-1] if model else 1.0, "p": setup.p}
     if model:
         return _dynamic_resolution(problem, motion, objective, stats, tried, warm)
     k, sp = motion
@@ -435,7 +447,7 @@ class _Search:
         self.answers: list = []
         self.boxes: list = []
         self.seen: set = set()
-        self.iterations, self.solve_time = 0, 0.0
+        self.iterations, self.solve_time, self.build_time = 0, 0.0, 0.0
         self.recovery = None
 
     def run(self, starts):
@@ -453,6 +465,16 @@ class _Search:
             self.rescue(starts)
         return min(self.answers, key=lambda a: a[0]) if self.answers else None
 
+    def replan(self, start):
+        """Only the warm start's discrete choice, from its solution and multipliers (``keep_choice``);
+        the answer or None (its choice may then be tried again by :meth:`run`)."""
+        _, theta, speed, _, _ = start
+        warm = self.warm
+        self.attempt("previous choice", theta, speed, dict(enumerate(warm["sides"])), False, warm["laws"],
+                     warm["exit_lag"], from_warm=True)
+        self.seen.clear()
+        return self.answers[0] if self.answers else None
+
     def rescue(self, starts) -> None:
         """The recovery search (max-min separation) may still find a separated motion: solve from it."""
         problem = self.problem
@@ -461,25 +483,30 @@ class _Search:
         if problem.separated(k, sp):
             self.attempt("recovery", wrap_pi(k - problem.course0), sp, {}, True)
 
-    def attempt(self, label, theta, speed, forced, distinct, laws=None, exit_lag=1.0) -> None:
+    def attempt(self, label, theta, speed, forced, distinct, laws=None, exit_lag=1.0, from_warm=False) -> None:
         """Solve one discrete choice from one start.
 
         Each pair passes on the side its start is beyond, except pairs whose side the start was
         made for (``forced``: row index -> side). A choice already solved is skipped unless the
-        start is ``distinct`` (a different local optimum of the same choice).
+        start is ``distinct`` (a different local optimum of the same choice). ``from_warm`` starts
+        the solver from the warm Resolution's solution instead of the start.
         """
         problem = self.problem
         sides = tuple(forced.get(q, side) for q, side in enumerate(problem.sides_at(theta, speed)))
-        setup = self.prepare(theta, speed, sides, laws, exit_lag)
+        setup = self.prepare(theta, speed, sides, laws, exit_lag, self.warm if from_warm else None)
+        if from_warm and setup.key[0] != self.warm["key"][1][0]:
+            return  # the warm Resolution is of another NLP structure: nothing to start from
         key = (sides, setup.key) + ((tuple(np.round(theta, 9)), tuple(np.round(speed, 9))) if distinct else ())
         if key in self.seen:
             return
         self.seen.add(key)
         mult = self.warm if self.warm.get("key") == (sides, setup.key) else {}
+        built = setup.nlp.lazy_build_time
         res = self.backend(setup.nlp, setup.x0, setup.p, setup.lbx, setup.ubx, 0.0, mult.get("lam_g"),
                            mult.get("lam_x"))
         self.iterations += res.iterations
-        self.solve_time += res.solve_time
+        self.solve_time += res.solve_time  # (the back-ends time their solve, not a first-use build)
+        self.build_time += setup.nlp.lazy_build_time - built
         # bounds are exact: a solver's answer an ulp outside (IPOPT's -1e-17 for a full stop) is rounding
         x = np.clip(res.x, setup.lbx, setup.ubx)
         ok, motion = self.read(setup, x)
@@ -490,13 +517,17 @@ class _Search:
         if status is Status.OPTIMAL:
             self.answers.append((res.objective, motion, res, sides, setup))
 
-    def prepare(self, theta, speed, sides, laws, exit_lag) -> SolveSetup:
+    def prepare(self, theta, speed, sides, laws, exit_lag, previous=None) -> SolveSetup:
+        """The NLP solve of a start; from ``previous`` (a Resolution's warm data) when it is of the
+        same structure, with its objective scale (so that its multipliers fit)."""
         problem, nlp = self.problem, self.nlp
         lbx, ubx, windows = problem.bounds_for(theta)
         x0 = np.clip(nlp.decision(theta, speed), lbx, ubx)
         f0 = float(nlp.objective(x0, problem.parameters(sides)))
-        p = problem.parameters(sides, f0 if f0 > OBJECTIVE_FLOOR else 1.0)
-        return SolveSetup(nlp, x0, p, lbx, ubx, (problem.structure, windows))
+        scale = f0 if f0 > OBJECTIVE_FLOOR else 1.0
+        if previous is not None and previous["key"][1][0] == problem.structure:
+            x0, scale = np.clip(previous["x"], lbx, ubx), previous["p"][-1]
+        return SolveSetup(nlp, x0, problem.parameters(sides, scale), lbx, ubx, (problem.structure, windows))
 
     def read(self, setup: SolveSetup, x):
         """``(separated, (courses, speeds))``, checked by the closest-approach formula."""
@@ -547,8 +578,8 @@ class _DynamicSearch(_Search):
             self.boxes.append((np.clip(self.nlp.decision(theta, speed), lbx, ubx), lbx, ubx))
         self.recovery = _recovery(self.problem, self.nlp, self.boxes)
 
-    def prepare(self, theta, speed, sides, laws, exit_lag) -> SolveSetup:
-        return self.model.setup(theta, speed, sides, laws, exit_lag)
+    def prepare(self, theta, speed, sides, laws, exit_lag, previous=None) -> SolveSetup:
+        return self.model.setup(theta, speed, sides, laws, exit_lag, previous)
 
     def read(self, setup: SolveSetup, x):
         """``(feasible, commands)``; values within rounding of a bound (onsets at 0) are put on it."""

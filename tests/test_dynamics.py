@@ -197,3 +197,41 @@ def test_random_dynamic_encounters_never_raise_and_optimal_verifies(states, meth
     if res.status is dc.Status.OPTIMAL:
         check = res.verify()
         assert check.ok, check.violations
+
+
+def _nudged(enc, metres, seed=0):
+    """The encounter one sensor update later: every UAV's position moved by a few metres."""
+    rng = np.random.default_rng(seed)
+    return dc.Encounter(tuple(dc.UAV(u.name, u.x + rng.normal(0, metres), u.y + rng.normal(0, metres), u.course_deg,
+                                     u.speed, u.vehicle) for u in enc.uavs), enc.d_min)
+
+
+@pytest.mark.parametrize("method", ["ipopt", "sqp"])
+def test_replanning_keeps_the_choice_and_matches_the_full_enumeration(fig7, fig7_solved, method):
+    first = fig7_solved[method]
+    same = dc.solve(fig7, method=method, warm_start=first, keep_choice=True)
+    assert same.stats.starts == 1 and same.alternatives[0].label == "previous choice"
+    assert same.objective == pytest.approx(first.objective, rel=1e-9)
+    assert same.stats.iterations < first.stats.iterations / 10
+    moved = _nudged(fig7, 0.01 * fig7.d_min)
+    replanned = dc.solve(moved, method=method, warm_start=first, keep_choice=True)
+    full = dc.solve(moved, method=method)
+    assert replanned.status is dc.Status.OPTIMAL and replanned.stats.starts == 1
+    assert replanned.alternatives[0].sides == first.alternatives[[a.objective for a in first.alternatives]
+                                                                  .index(first.objective)].sides
+    assert replanned.objective == pytest.approx(full.objective, rel=1e-6)
+    check = replanned.verify()
+    assert check.ok and check.min_separation >= fig7.d_min * (1 - 1e-6)
+
+
+def test_replanning_from_another_structure_runs_the_full_enumeration(fig7, fig7_solved):
+    a, b = fig7.uavs
+    frozen = dc.Encounter((a, dc.UAV(b.name, b.x, b.y, b.course_deg, b.speed, b.vehicle, can_turn=False)), fig7.d_min)
+    res = dc.solve(frozen, warm_start=fig7_solved["ipopt"], keep_choice=True)
+    assert res.status is dc.Status.OPTIMAL and res.stats.starts > 1
+    assert res.objective == pytest.approx(dc.solve(frozen).objective, rel=1e-9)
+
+
+def test_replanning_needs_a_resolution(fig7):
+    with pytest.raises(InvalidInputError, match="keep_choice"):
+        dc.solve(fig7, warm_start={"UAV1": (50.0, 7.7)}, keep_choice=True)

@@ -280,3 +280,14 @@ def test_an_optimum_next_to_a_speed_bound_is_not_lost_to_snapping():
     r = solve(ideal(encounter(251)))
     assert r.status is Status.OPTIMAL and r.verify().ok
     assert r.objective == pytest.approx(0.048614090765, rel=1e-6)
+
+
+def test_replanning_the_instantaneous_model_keeps_the_choice():
+    enc = _encounter(PAIRS[0], speed=(False, False))
+    first = solve(enc, weights=Weights(speed=0.0))
+    again = solve(enc, weights=Weights(speed=0.0), warm_start=first, keep_choice=True)
+    assert again.stats.starts == 1 and again.objective == pytest.approx(first.objective, rel=1e-9)
+    moved = dataclasses.replace(enc, uavs=(dataclasses.replace(enc.uavs[0], x=enc.uavs[0].x + 5.0),) + enc.uavs[1:])
+    replanned = solve(moved, weights=Weights(speed=0.0), warm_start=first, keep_choice=True)
+    assert replanned.objective == pytest.approx(solve(moved, weights=Weights(speed=0.0)).objective, rel=1e-6)
+    assert replanned.verify().ok

@@ -96,21 +96,12 @@ def _qp_step(qpsolvers, h, grad, g, jac, ubg, lo, hi, solver):
     return sol.x[:n], z, True
 
 
-def _second_order_correction(nlp, p, x, d, jac, g, ubg, lbx, ubx, merit, target):
-    """The step plus the least-norm correction back onto the linearised active constraints at x + d
-    (the Maratos effect: a full SQP step along curved constraints raises the l1 merit and the line
-    search would crawl); the plain step when the correction does not reach the merit target."""
-    g_new = np.array(nlp.constraints(x + d, p)).ravel() - ubg
-    active = (g - ubg >= -1e-8) | (g_new > 0.0)
-    if not active.any():
-        return d
-    a = jac[active]
-    try:
-        correction = -a.T @ np.linalg.solve(a @ a.T + 1e-14 * np.eye(a.shape[0]), g_new[active])
-    except np.linalg.LinAlgError:
-        return d
-    corrected = np.clip(x + d + correction, lbx, ubx) - x
-    return corrected if merit(x + corrected) <= target else d
+def _second_order_correction(qpsolvers, h, grad, g_new, jac, d, ubg, lo, hi, solver):
+    """Fletcher's second-order correction: the QP again with each constraint's linearisation shifted
+    by its actual value at x + d (the Maratos effect, and inactive constraints curving across the
+    step); the plain step when that QP has no solution."""
+    sol = _qp(qpsolvers, h, grad, jac, ubg - (g_new - jac @ d), lo, hi, solver)
+    return d if sol is None else sol.x
 
 
 def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None, qp_solver: str = "osqp"
@@ -119,6 +110,7 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
     qpsolvers = _qpsolvers()
     if qp_solver not in qpsolvers.available_solvers:
         raise DeconflictError(f"QP solver {qp_solver!r} is not installed; available: {qpsolvers.available_solvers}")
+    derivatives = nlp.derivatives  # built on first use: build time, not solve time
     start = time.perf_counter()
     x = np.clip(np.asarray(x0, dtype=float), lbx, ubx)
     m = nlp.constraints.size1_out(0)
@@ -126,20 +118,20 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
     penalty = 1.0
     elastic_run = 0
 
-    def merit(z):
-        violation = np.maximum(0.0, np.array(nlp.constraints(z, p)).ravel() - ubg)
-        return float(nlp.scaled_objective(z, p)) + penalty * float(np.sum(violation))
+    def merit(z, values=None):
+        f_z, g_z = values if values is not None else (np.array(a, dtype=float) for a in nlp.values(z, p))
+        return float(f_z.ravel()[0]) + penalty * float(np.sum(np.maximum(0.0, g_z.ravel() - ubg)))
 
     status, reason, it = Status.ITERATION_LIMIT, f"no convergence in {MAX_ITER} iterations", MAX_ITER
     for k in range(MAX_ITER):
-        f, grad, g, jac, hess = (np.array(a, dtype=float) for a in nlp.derivatives(x, p, lam))
+        f, grad, g, jac, hess = (np.array(a, dtype=float) for a in derivatives(x, p, lam))
         grad, g = grad.ravel(), g.ravel()
         if not all(np.all(np.isfinite(a)) for a in (f, grad, g, jac, hess)):
             status, reason, it = Status.NUMERICAL_ERROR, "non-finite derivatives", k
             break
         jac = jac.reshape(m, x.size)
-        step = _qp_step(qpsolvers, _positive_definite(hess.reshape(x.size, x.size)), grad, g, jac, ubg,
-                        lbx - x, ubx - x, qp_solver)
+        hess = _positive_definite(hess.reshape(x.size, x.size))
+        step = _qp_step(qpsolvers, hess, grad, g, jac, ubg, lbx - x, ubx - x, qp_solver)
         if step is None:
             status, reason, it = Status.NUMERICAL_ERROR, f"QP subproblem failed ({qp_solver})", k
             break
@@ -157,13 +149,18 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
             status, reason, it = Status.OPTIMAL, "converged", k
             break
         penalty = max(penalty, 1.5 * float(np.max(lam_qp, initial=0.0)))
-        phi0 = merit(x)
+        phi0 = merit(x, (f, g))  # f and g at x came with the derivatives
         slope = float(grad @ d) - penalty * float(np.sum(np.maximum(0.0, g - ubg)))
-        alpha = 1.0
-        if merit(x + d) > phi0 + 1e-4 * min(slope, 0.0):
-            d = _second_order_correction(nlp, p, x, d, jac, g, ubg, lbx, ubx, merit, phi0 + 1e-4 * min(slope, 0.0))
-        while merit(x + alpha * d) > phi0 + 1e-4 * alpha * min(slope, 0.0) and alpha > 1e-10:
+        f_new, g_new = (np.array(a, dtype=float).ravel() for a in nlp.values(x + d, p))
+        alpha, trial = 1.0, merit(x + d, (f_new, g_new))
+        if trial > phi0 + 1e-4 * min(slope, 0.0) and not elastic:
+            corrected = _second_order_correction(qpsolvers, hess, grad, g_new, jac, d, ubg, lbx - x, ubx - x, qp_solver)
+            corrected_merit = merit(x + corrected)
+            if corrected_merit <= phi0 + 1e-4 * min(slope, 0.0):
+                d, trial = corrected, corrected_merit
+        while trial > phi0 + 1e-4 * alpha * min(slope, 0.0) and alpha > 1e-10:
             alpha *= 0.5
+            trial = merit(x + alpha * d)
         if alpha <= 1e-6 and abs(float(grad @ d)) <= STALL_DECREASE * (1.0 + abs(float(f.ravel()[0]))) \
                 and violation <= FEAS_TOL:
             lam = lam_qp  # the merit cannot resolve what is left to gain (rounding, kinks): done
