@@ -117,11 +117,13 @@ def _nlp_row(n, kind, setup, mult, reps):
                "sqp/daqp": median_time(lambda: sqp.solve(*args, qp_solver="daqp"), reps),
                "SLSQP": median_time(lambda: _slsqp(setup), reps)}
     fastest = min((k for k in timings if k != "SLSQP"), key=timings.get)
-    best, other = sqp.solve(*args, qp_solver="daqp").objective, float(setup.nlp.objective(_slsqp(setup).x, setup.p))
+    ours, theirs = sqp.solve(*args, qp_solver="daqp"), _slsqp(setup)
+    best, other = ours.objective, float(setup.nlp.objective(theirs.x, setup.p))
     return (f"{n} UAVs: one NLP, {kind} ({setup.x0.size} variables, {setup.nlp.constraints.size1_out(0)} constraints)",
             ", ".join(f"{k} {1e3 * v:.1f} ms" for k, v in timings.items()),
             f"SLSQP/{fastest} time ratio {timings['SLSQP'] / timings[fastest]:.2f} (target >= 3); "
-            f"objectives differ by {abs(best - other) / best:.1e}")
+            f"objectives differ by {abs(best - other) / best:.1e}; iterations ipopt {ipopt.solve(*args).iterations}, "
+            f"sqp {ours.iterations}, SLSQP {theirs.nit}")
 
 
 def run(quick: bool) -> list[tuple[str, str, str]]:

@@ -27,6 +27,10 @@ SPEED_TOL = 1e-9
 ENTRY_CAP_SHARE = 0.8
 """The entry window is left unsampled when a start's entry transients take at most this share of the
 time before which no pair can close to d (their bound in the NLP is that whole time)."""
+CLOSEST_GRID = 200
+ZOOMS = 3
+"""Points of each grid, and grids, searching the plan before its final legs for each row's closest
+approach (the last grid's step is about 1e-7 of the window: the distance to rounding)."""
 LAW_NAMES = {"hold": "none", "active": "active", "passive": "passive", "ramp_down": "decel", "ramp_up": "accel"}
 """Speed law -> the ``Manoeuvre.braking`` label."""
 
@@ -215,7 +219,40 @@ class DynamicModel:
             out[key] = np.zeros(self.n)
             out[key][list(structure.moving)] = np.array(report[key]).ravel()
         out["laws"] = setup.laws
-        out["closest"] = (np.array(report["closest_distance"]).ravel(),  # per row, planned
+        out["closest"] = (np.array(report["closest_distance"]).ravel(),  # per row: the report's candidates
                           np.array(report["closest_time"]).ravel())
+        out["x"] = x
         return out
+
+    def closest(self, setup: SolveSetup, motion: dict) -> tuple[np.ndarray, np.ndarray]:
+        """Each row's closest approach in the plan: the report's candidates (the samples and the straight
+        legs' exact closest points) and, before the final legs, a dense grid zoomed in around each row's
+        smallest gap (a pair that is not binding may pass closest between samples)."""
+        nlp, x = setup.nlp, motion["x"]
+        distance, when = (a.copy() for a in motion["closest"])
+        t2 = float(x[-1] * setup.scale[-1])
+        if not t2 > 0.0:
+            return distance, when
+        zones = np.vstack([self.rows["zx"], self.rows["zy"]])
+        rows = nlp.structure.rows
+
+        def gaps(grid):  # each row's distance at its own grid's times
+            t = grid.ravel()
+            # (2, UAV) per time, side by side -> (coordinate, UAV, row, point)
+            pos = np.array(nlp.positions.map(t.size)(x, setup.p, t[None, :])).reshape(2, t.size, -1)
+            pos = pos.transpose(0, 2, 1).reshape(2, -1, *grid.shape)
+            return np.array([np.hypot(*((pos[:, b, q] if b >= 0 else zones[:, [q]]) - pos[:, a, q]))
+                             for q, (a, b) in enumerate(rows)])
+
+        lo, hi = np.zeros(len(rows)), np.full(len(rows), t2)
+        for _ in range(ZOOMS):  # each row's bracket shrinks to 2 of its grid's steps
+            grid = np.linspace(lo, hi, CLOSEST_GRID).T  # (row, point)
+            values = gaps(grid)
+            for q in range(len(rows)):
+                k = int(np.argmin(values[q]))
+                if values[q, k] < distance[q]:
+                    distance[q], when[q] = values[q, k], grid[q, k]
+                step = (hi[q] - lo[q]) / (CLOSEST_GRID - 1)
+                lo[q], hi[q] = max(grid[q, k] - step, 0.0), min(grid[q, k] + step, t2)
+        return distance, when
 

@@ -405,6 +405,7 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     warm = {"key": (sides, setup.key), "lam_g": res.lam_g, "lam_x": res.lam_x, "x": res.x, "sides": sides,
             "laws": setup.laws or None, "exit_lag": setup.key[-1] if model else 1.0, "p": setup.p}
     if model:
+        motion["closest"] = model.closest(setup, motion)
         return _dynamic_resolution(problem, motion, objective, stats, tried, warm)
     k, sp = motion
     return _resolution(problem, Status.OPTIMAL, "", k, sp, objective, stats, tried, warm)

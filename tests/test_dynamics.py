@@ -235,3 +235,19 @@ def test_replanning_from_another_structure_runs_the_full_enumeration(fig7, fig7_
 def test_replanning_needs_a_resolution(fig7):
     with pytest.raises(InvalidInputError, match="keep_choice"):
         dc.solve(fig7, warm_start={"UAV1": (50.0, 7.7)}, keep_choice=True)
+
+
+@pytest.mark.parametrize("seed", [5, 11])
+def test_planned_separation_of_every_pair_is_the_flown_one(seed):
+    """Binding or not, each pair's planned closest approach (distance and time) is the ODE flight's."""
+    from validation.dynamic import encounter
+
+    enc = encounter(seed)
+    res = dc.solve(enc)
+    assert res.status is dc.Status.OPTIMAL
+    flown = res.verify().separations
+    assert len(flown) == len(res.separations) == 3
+    for plan, fly_ in zip(res.separations, flown):
+        assert (plan.first, plan.second) == (fly_.first, fly_.second)
+        assert plan.distance == pytest.approx(fly_.distance, rel=1e-6)
+        assert plan.time == pytest.approx(fly_.time, abs=1e-3 * plan.time)
