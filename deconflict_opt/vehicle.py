@@ -162,6 +162,14 @@ def _read_model(path) -> Vehicle:
     header, params = data.get("vehicle"), data.get("parameters")
     if not isinstance(header, dict) or not isinstance(params, dict):
         raise ModelFileError(f"{where}: needs a [vehicle] table and a [parameters] table")
+    return vehicle_from_tables(where, header, params)
+
+
+def vehicle_from_tables(where: str, header: dict, params: dict) -> Vehicle:
+    """A vehicle from the two tables of a model file (also written inline in encounter files).
+
+    ``where`` prefixes every error message (the file and the table).
+    """
     values = {key: _parameter(where, key, params.get(key)) for key in _UNITS if key in params or _UNITS[key][1]}
     unknown = set(params) - set(_UNITS)
     if unknown:
