@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from deconflict_opt import UAV, Encounter, Status, Vehicle, solve
+from deconflict_opt.figures import resolution_figure
 from deconflict_opt.units import KNOT, NMI
 
 SPACING = 1.5 * NMI
@@ -78,46 +79,10 @@ def run(plot_dir: Path | None = None) -> list[Row]:
 
 
 def figure(res, path: Path) -> None:
-    """Flown trajectories with the separation circles at each pair's closest approach, and the
-    separation of every pair against time."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    enc = res.encounter
-    end = max(s.time for s in res.separations) * 1.5 + res.horizon
-    t = np.linspace(0.0, end, 1500)
-    tr = res.trajectory(t)
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 5))
-    for i, u in enumerate(enc.uavs):
-        ax.plot(tr.x[i] / NMI, tr.y[i] / NMI, label=u.name)
-        k = math.radians(u.course_deg)
-        ax.plot([u.x / NMI, (u.x + u.speed * math.sin(k) * end) / NMI], [u.y / NMI, (u.y + u.speed * math.cos(k) * end) / NMI],
-                ":", color=ax.lines[-1].get_color(), lw=0.8)
-    for s in res.separations:
-        if s.distance < 1.5 * enc.d_min:
-            at = res.trajectory(s.time)
-            a = enc.index(s.first)
-            ax.add_patch(plt.Circle((at.x[a, 0] / NMI, at.y[a, 0] / NMI), enc.d_min / NMI, fill=False, ls="--", lw=0.7))
-    ax.set_aspect("equal")
-    ax.set_xlabel("east (mi)")
-    ax.set_ylabel("north (mi)")
-    ax.legend(fontsize=8)
-    ax.set_title("flown (solid) and programme (dotted)")
-    for a in range(len(enc.uavs)):
-        for b in range(a + 1, len(enc.uavs)):
-            bx.plot(t, np.hypot(tr.x[b] - tr.x[a], tr.y[b] - tr.y[a]) / NMI, lw=0.8,
-                    label=f"{enc.uavs[a].name}-{enc.uavs[b].name}")
-    bx.axhline(enc.d_min / NMI, color="k", ls="--", lw=0.8)
-    bx.set_ylim(0, 4)
-    bx.set_xlabel("time (s)")
-    bx.set_ylabel("separation (mi)")
-    bx.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
+    """Flown trajectories with the separation circles, and the separation of every pair against time."""
+    fig = resolution_figure(res)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def table(rows: list[Row]) -> str:

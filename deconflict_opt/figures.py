@@ -1,0 +1,323 @@
+"""The paper's figures and the optimiser's, with matplotlib.
+
+Every ``*_figure`` function returns a :class:`matplotlib.figure.Figure` built without pyplot (no
+global state, no display needed: safe under the Agg backend and in worker processes); save it with
+``fig.savefig(path)``. The ``draw_*`` functions draw one panel on a given axes, for composing.
+Plots use the paper's units: nautical miles (labelled "mi", as the paper does) and knots.
+
+* :func:`dangerous_courses_figure` — area ``S_D`` of dangerous courses, one panel per pair
+  (the paper's ``V1 < V2``, ``V1 = V2``, ``V1 > V2``, Figs 3-6);
+* :func:`figure7` — ``S_D`` with the initial point, our nearest safe point and the paper's (Fig. 7);
+* :func:`dangerous_speeds_figure` — the wedge of dangerous speeds and the nearest safe speeds (Fig. 8);
+* :func:`braking_figure` — speed and distance against time under active and passive braking;
+* :func:`omega_kv_figure` — ``Ω_KV``, dangerous (course of 1, speed of 2), and its nearest safe point (Fig. 10);
+* :func:`bands_figure` — course and speed conflict bands of every UAV of an encounter;
+* :func:`areas_figure` — the four panels above for one pair (``deconflict areas``);
+* :func:`trajectories_figure`, :func:`separation_figure`, :func:`resolution_figure` — a resolution
+  flown, with the separation circles at each pair's closest approach, and separation against time.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle
+
+from .encounter import Encounter, Pair
+from .errors import InvalidTypeError
+from .units import KNOT, NMI
+from .vehicle import Braking
+
+DANGER = "#d62728"
+"""Colour of dangerous areas and bands."""
+GRID = 361
+"""Samples per axis of the membership grids (1° in course)."""
+PAPER_FIG7_COURSES_DEG = (63.0, 323.0)
+"""The paper's 'optimal' courses of Figure 7 (safe but not the nearest safe point: an erratum)."""
+
+
+def _pair(pair: object) -> Pair:
+    if not isinstance(pair, Pair):
+        raise InvalidTypeError(f"pair must be a Pair, got {pair!r}")
+    return pair
+
+
+def _figure(ncols: int = 1, nrows: int = 1, width: float = 5.5, height: float = 4.5):
+    fig = Figure(figsize=(width * ncols, height * nrows), layout="constrained")
+    axes = fig.subplots(nrows, ncols, squeeze=False)
+    return fig, list(axes.ravel())
+
+
+def _shade(ax, x, y, mask, label: str) -> None:
+    """Fill the grid cells where ``mask`` holds (the dangerous area)."""
+    ax.contourf(x, y, mask.astype(float), levels=[0.5, 1.5], colors=[DANGER], alpha=0.35)
+    ax.plot([], [], color=DANGER, alpha=0.35, lw=8, label=label)  # contourf has no legend entry
+
+
+def _point(ax, x, y, label: str, marker: str, color: str) -> None:
+    ax.plot([x], [y], marker, color=color, ms=8, label=label, zorder=5)
+
+
+# ------------------------------------------------------------ the paper's areas
+
+def draw_dangerous_courses(ax, pair: Pair, title: str | None = None) -> None:
+    """``S_D`` in the (K1, K2) plane with its boundary curves and the initial point."""
+    from .analytic import course_area_boundary, dangerous_courses
+
+    k = np.linspace(0.0, 360.0, GRID)
+    k1, k2 = np.meshgrid(k, k, indexing="xy")
+    _shade(ax, k1, k2, dangerous_courses(pair, k1, k2), "dangerous courses S_D")
+    for c in course_area_boundary(pair):
+        ax.plot(c.x, c.y, color="k", lw=0.8, ls="-" if c.side == 1 else "--")
+    _point(ax, pair.course1_deg, pair.course2_deg, "initial", "o", "k")
+    ax.set(xlim=(0, 360), ylim=(0, 360), xlabel="K1 (deg)", ylabel="K2 (deg)", xticks=range(0, 361, 60),
+           yticks=range(0, 361, 60), title=title or f"V1 = {pair.speed1 / KNOT:.1f} kn, V2 = {pair.speed2 / KNOT:.1f} kn")
+
+
+def dangerous_courses_figure(pairs: Mapping[str, Pair]) -> Figure:
+    """One ``S_D`` panel per pair, titled by its key (e.g. ``V1 < V2``)."""
+    if not isinstance(pairs, Mapping) or not pairs:
+        raise InvalidTypeError(f"pairs must be a non-empty mapping of title to Pair, got {pairs!r}")
+    fig, axes = _figure(len(pairs))
+    for ax, (title, pair) in zip(axes, pairs.items()):
+        draw_dangerous_courses(ax, _pair(pair), title)
+    axes[0].legend(loc="upper right", fontsize=8)
+    return fig
+
+
+def figure7(pair: Pair, paper_courses_deg: tuple[float, float] | None = PAPER_FIG7_COURSES_DEG) -> Figure:
+    """``S_D`` with the initial point, the nearest safe point (ours) and the paper's choice."""
+    from .analytic import nearest_safe_courses
+
+    pair = _pair(pair)
+    fig, (ax,) = _figure(width=6.5, height=6.0)
+    draw_dangerous_courses(ax, pair, "dangerous courses and the nearest safe point")
+    best = nearest_safe_courses(pair)
+    if best.status.value == "optimal":
+        _point(ax, best.course1_deg, best.course2_deg,
+               f"nearest safe ({best.course1_deg:.2f}°, {best.course2_deg:.2f}°)", "*", "tab:green")
+    if paper_courses_deg is not None:
+        _point(ax, *paper_courses_deg, f"paper ({paper_courses_deg[0]:g}°, {paper_courses_deg[1]:g}°)", "s", "tab:blue")
+    ax.legend(loc="upper right", fontsize=8)
+    return fig
+
+
+def draw_dangerous_speeds(ax, pair: Pair) -> None:
+    """The dangerous (V1, V2) wedge, its lines ``V1 = k V2``, the initial and the nearest safe speeds."""
+    from .analytic import dangerous_speeds, nearest_safe_speeds, speed_area
+
+    top = 1.3 * max(pair.speed1, pair.speed2)
+    v = np.linspace(0.0, top, GRID)
+    v1, v2 = np.meshgrid(v, v, indexing="xy")
+    _shade(ax, v1 / KNOT, v2 / KNOT, dangerous_speeds(pair, v1, v2), "dangerous speeds")
+    for side, k in speed_area(pair).k.items():
+        if math.isfinite(k) and k > 0.0:
+            ax.plot(v / KNOT, v / k / KNOT, "k-" if side == 1 else "k--", lw=0.8, label=f"V1 = {k:.3f} V2")
+    _point(ax, pair.speed1 / KNOT, pair.speed2 / KNOT, "initial", "o", "k")
+    best = nearest_safe_speeds(pair)
+    if best.status.value == "optimal":
+        _point(ax, best.speed1 / KNOT, best.speed2 / KNOT,
+               f"nearest safe ({best.speed1 / KNOT:.2f}, {best.speed2 / KNOT:.2f} kn)", "*", "tab:green")
+    ax.set(xlim=(0, top / KNOT), ylim=(0, top / KNOT), xlabel="V1 (kn)", ylabel="V2 (kn)",
+           title=f"dangerous speeds, K1 = {pair.course1_deg:.0f}°, K2 = {pair.course2_deg:.0f}°")
+    ax.legend(loc="upper left", fontsize=8)
+
+
+def dangerous_speeds_figure(pair: Pair) -> Figure:
+    fig, (ax,) = _figure(width=6.0, height=5.5)
+    draw_dangerous_speeds(ax, _pair(pair))
+    return fig
+
+
+def draw_omega_kv(ax, pair: Pair, speed_per_degree: float) -> None:
+    """``Ω_KV`` in the (K1, V2) plane, its boundaries ``G_1KV``/``G_2KV`` and its nearest safe point."""
+    from .analytic import course_speed_boundary, dangerous_course_speed, nearest_safe_course_speed
+
+    top = 2.0 * max(pair.speed1, pair.speed2)
+    k1, v2 = np.meshgrid(np.linspace(0.0, 360.0, GRID), np.linspace(0.0, top, GRID), indexing="xy")
+    _shade(ax, k1, v2 / KNOT, dangerous_course_speed(pair, k1, v2), "Ω_KV")
+    for c in course_speed_boundary(pair, max_speed2=top):
+        ax.plot(c.x, c.y / KNOT, "k-" if c.side == 1 else "k--", lw=0.8)
+    _point(ax, pair.course1_deg, pair.speed2 / KNOT, "initial", "o", "k")
+    best = nearest_safe_course_speed(pair, speed_per_degree)
+    if best.status.value == "optimal":
+        _point(ax, best.course1_deg, best.speed2 / KNOT,
+               f"nearest safe ({best.course1_deg:.2f}°, {best.speed2 / KNOT:.2f} kn)", "*", "tab:green")
+    ax.set(xlim=(0, 360), ylim=(0, top / KNOT), xlabel="K1 (deg)", ylabel="V2 (kn)", xticks=range(0, 361, 60),
+           title=f"Ω_KV (metric {speed_per_degree / KNOT:.2f} kn per degree)")
+    ax.legend(loc="upper right", fontsize=8)
+
+
+def omega_kv_figure(pair: Pair, speed_per_degree: float = 0.1 * KNOT) -> Figure:
+    fig, (ax,) = _figure(width=6.5, height=5.0)
+    draw_omega_kv(ax, _pair(pair), speed_per_degree)
+    return fig
+
+
+def braking_figure(braking: Braking, v0: float, v_target: float) -> Figure:
+    """Speed and distance travelled against time, active and passive braking from ``v0`` to ``v_target``."""
+    from .braking import profile
+
+    if not isinstance(braking, Braking):
+        raise InvalidTypeError(f"braking must be a Braking, got {braking!r}")
+    laws = {mode: profile(v0, v_target, braking, mode) for mode in ("active", "passive")}
+    end = 1.3 * max(p.duration for p in laws.values())
+    t = np.linspace(0.0, end, 600)
+    fig, (av, ad) = _figure(2, width=5.0, height=4.0)
+    for mode, p in laws.items():
+        line = av.plot(t, p.speed(t) / KNOT, label=f"{mode}: τ = {p.duration:.1f} s, S = {p.distance:.0f} m")[0]
+        ad.plot(t, p.position(t), color=line.get_color(), label=mode)
+        av.axvline(p.duration, color=line.get_color(), ls=":", lw=0.8)
+    av.axhline(v_target / KNOT, color="k", ls="--", lw=0.8)
+    av.set(xlabel="time (s)", ylabel="speed (kn)", title=f"braking {v0 / KNOT:.1f} → {v_target / KNOT:.1f} kn")
+    ad.set(xlabel="time (s)", ylabel="distance (m)", title="distance travelled")
+    av.legend(fontsize=8)
+    ad.legend(fontsize=8)
+    return fig
+
+
+# ------------------------------------------------------------ bands
+
+def _encounter_bands(encounter: Encounter, i: int):
+    """Course arcs and speed intervals of UAV ``i`` dangerous against any other UAV (the others holding)."""
+    from .analytic import course_bands, speed_bands
+
+    arcs, speeds = [], []
+    for j in range(len(encounter.uavs)):
+        if j != i:
+            pair = encounter.pair(i, j)
+            arcs += course_bands(pair, 1)
+            speeds += speed_bands(pair, 1)
+    return arcs, speeds
+
+
+def _arc_spans(arcs) -> list[tuple[float, float]]:
+    """``(start, width)`` spans within [0, 360] (an arc through north is split in two)."""
+    spans = []
+    for lo, hi in arcs:
+        if hi > 360.0:
+            spans += [(lo, 360.0 - lo), (0.0, hi - 360.0)]
+        else:
+            spans.append((lo, hi - lo))
+    return spans
+
+
+def draw_bands(ax_course, ax_speed, encounter: Encounter) -> None:
+    """One row per UAV: dangerous courses (left axes) and speeds (right axes), with the programme marked."""
+    names = [u.name for u in encounter.uavs]
+    top = 1.3 * max(u.speed for u in encounter.uavs)
+    for row, u in enumerate(encounter.uavs):
+        arcs, speeds = _encounter_bands(encounter, row)
+        ax_course.broken_barh(_arc_spans(arcs), (row - 0.35, 0.7), color=DANGER, alpha=0.6)
+        ax_speed.broken_barh([(lo / KNOT, (min(hi, top) - lo) / KNOT) for lo, hi in speeds], (row - 0.35, 0.7),
+                             color=DANGER, alpha=0.6)
+        ax_course.plot([u.course_deg], [row], "ko")
+        ax_speed.plot([u.speed / KNOT], [row], "ko")
+    for ax in (ax_course, ax_speed):
+        ax.set_yticks(range(len(names)), names)
+        ax.set_ylim(-0.6, len(names) - 0.4)
+    ax_course.set(xlim=(0, 360), xticks=range(0, 361, 45), xlabel="course (deg)", title="course bands")
+    ax_speed.set(xlim=(0, top / KNOT), xlabel="speed (kn)", title="speed bands")
+
+
+def bands_figure(encounter: Encounter) -> Figure:
+    """Conflict bands (DAIDALUS-style) of every UAV: its courses and speeds that lose separation
+    with some other UAV while all others hold; the dot is the programme."""
+    if not isinstance(encounter, Encounter):
+        raise InvalidTypeError(f"encounter must be an Encounter, got {encounter!r}")
+    fig, (ac, asp) = _figure(2, width=5.5, height=1.2 + 0.6 * len(encounter.uavs))
+    draw_bands(ac, asp, encounter)
+    return fig
+
+
+def areas_figure(pair: Pair, speed_per_degree: float = 0.1 * KNOT, names: tuple[str, str] = ("UAV1", "UAV2")
+                 ) -> Figure:
+    """The dangerous areas of one pair (courses, speeds, Ω_KV) and both UAVs' bands."""
+    from .vehicle import Vehicle
+
+    pair = _pair(pair)
+    fig, axes = _figure(2, 3, width=6.0, height=4.6)
+    draw_dangerous_courses(axes[0], pair, "dangerous courses S_D")
+    axes[0].legend(loc="upper right", fontsize=8)
+    draw_dangerous_speeds(axes[1], pair)
+    draw_omega_kv(axes[2], pair, speed_per_degree)
+    draw_bands(axes[4], axes[5], Encounter.from_pair(pair, Vehicle.ideal(), names))
+    axes[3].axis("off")
+    axes[3].text(0.0, 0.5, f"{names[0]} → {names[1]}: bearing {pair.bearing_deg:.1f}°, "
+                 f"distance {pair.distance / NMI:.3f} mi\n"
+                 f"courses {pair.course1_deg:.1f}° / {pair.course2_deg:.1f}°, "
+                 f"speeds {pair.speed1 / KNOT:.2f} / {pair.speed2 / KNOT:.2f} kn\n"
+                 f"permitted distance {pair.d_min / NMI:.3f} mi", va="center", fontsize=10)
+    return fig
+
+
+# ------------------------------------------------------------ resolutions
+
+def _times(res) -> np.ndarray:
+    end = max((s.time for s in res.separations), default=0.0) * 1.5 + res.horizon
+    return np.linspace(0.0, max(end, 1.0), 1500)
+
+
+def draw_trajectories(ax, res, t: np.ndarray | None = None) -> None:
+    """Flown tracks (solid), programme tracks (dotted), and the ``d_min`` circle around the first UAV of
+    every pair that comes within 1.5 ``d_min`` at its closest approach."""
+    enc = res.encounter
+    t = _times(res) if t is None else t
+    tr = res.trajectory(t)
+    for i, u in enumerate(enc.uavs):
+        line = ax.plot(tr.x[i] / NMI, tr.y[i] / NMI, label=u.name)[0]
+        ex, ey = u.velocity
+        ax.plot([u.x / NMI, (u.x + ex * t[-1]) / NMI], [u.y / NMI, (u.y + ey * t[-1]) / NMI], ":",
+                color=line.get_color(), lw=0.8)
+        ax.plot([u.x / NMI], [u.y / NMI], "o", color=line.get_color(), ms=4)
+    for s in res.separations:
+        if s.distance < 1.5 * enc.d_min:
+            at = res.trajectory(s.time)
+            a, b = enc.index(s.first), enc.index(s.second)
+            ax.add_patch(Circle((at.x[a, 0] / NMI, at.y[a, 0] / NMI), enc.d_min / NMI, fill=False, ls="--", lw=0.7))
+            ax.plot([at.x[a, 0] / NMI, at.x[b, 0] / NMI], [at.y[a, 0] / NMI, at.y[b, 0] / NMI], "k-", lw=0.5)
+    for z in enc.zones:
+        ax.add_patch(Circle((z.x / NMI, z.y / NMI), z.radius / NMI, color="grey", alpha=0.4))
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set(xlabel="east (mi)", ylabel="north (mi)", title="flown (solid) and programme (dotted)")
+    ax.legend(fontsize=8)
+
+
+def draw_separations(ax, res, t: np.ndarray | None = None) -> None:
+    """Distance of every pair against time, and the permitted distance."""
+    enc = res.encounter
+    t = _times(res) if t is None else t
+    tr = res.trajectory(t)
+    n = len(enc.uavs)
+    for a in range(n):
+        for b in range(a + 1, n):
+            ax.plot(t, np.hypot(tr.x[b] - tr.x[a], tr.y[b] - tr.y[a]) / NMI, lw=0.8,
+                    label=f"{enc.uavs[a].name}-{enc.uavs[b].name}")
+    ax.axhline(enc.d_min / NMI, color="k", ls="--", lw=0.8, label="permitted")
+    ax.set_ylim(0, 4 * enc.d_min / NMI)
+    ax.set(xlabel="time (s)", ylabel="separation (mi)", title="separation per pair")
+    ax.legend(fontsize=7, ncol=2)
+
+
+def trajectories_figure(res) -> Figure:
+    fig, (ax,) = _figure(width=6.5, height=5.5)
+    draw_trajectories(ax, res)
+    return fig
+
+
+def separation_figure(res) -> Figure:
+    fig, (ax,) = _figure(width=6.5, height=4.5)
+    draw_separations(ax, res)
+    return fig
+
+
+def resolution_figure(res) -> Figure:
+    """Trajectories with separation circles beside separation against time."""
+    fig, (ax, bx) = _figure(2, width=6.0, height=5.0)
+    t = _times(res)
+    draw_trajectories(ax, res, t)
+    draw_separations(bx, res, t)
+    return fig
