@@ -1,11 +1,25 @@
-"""Command line: ``deconflict example fig7`` resolves one of the paper's encounters analytically."""
+"""Command line of deconflict_opt.
+
+``deconflict solve FILE.toml`` resolves an encounter file (:mod:`deconflict_opt.scenario`) and prints
+the manoeuvre of every UAV, the separation of every pair and the status (``--json`` for machines,
+``--plot`` for figures); ``deconflict areas FILE.toml --plot PNG`` draws the dangerous areas and bands;
+``deconflict validate`` runs the validation campaigns; ``deconflict study FILE.toml --out DIR`` a
+sensitivity study; ``deconflict example fig7`` the analytic report of one of the paper's encounters.
+
+Exit codes: 0 solved (or nothing to do) and verified, 1 no verified manoeuvre (or a failed
+validation), 2 bad input (the message names the file, the field and the value).
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import sys
+from pathlib import Path
 
-from .encounter import Pair
+from .encounter import Encounter, Pair
+from .errors import DeconflictError
 from .units import KNOT, NMI
 
 EXAMPLES = {
@@ -54,16 +68,227 @@ def describe(pair: Pair, speed_per_degree: float = 0.1 * KNOT) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="deconflict", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
-    ex = sub.add_parser("example", help="resolve one of the paper's encounters analytically")
-    ex.add_argument("name", nargs="?", default="fig7", choices=sorted(EXAMPLES))
-    args = parser.parse_args(argv)
+def _solve_report(scenario, res, check) -> str:
+    """Readable tables: the manoeuvre per UAV, the separation per pair, the status."""
+    enc = scenario.encounter
+    lines = [f"{scenario.name}: {scenario.description}" if scenario.description else scenario.name, "",
+             f"{'UAV':<8}{'course (deg)':>26}{'speed (kn)':>18}{'turn at':>9}{'brake at':>9}{'braking':>9}"
+             f"{'return at':>11}{'time loss':>11}{'offset':>10}"]
+    for u, m in zip(enc.uavs, res.manoeuvres):
+        course = f"{u.course_deg:.2f} → {m.course_deg:.2f} ({m.course_change_deg:+.2f})"
+        speed = f"{u.speed / KNOT:.2f} → {m.speed / KNOT:.2f}"
+        ret = "-" if math.isinf(m.return_time) else f"{m.return_time:.1f} s"
+        lines.append(f"{u.name:<8}{course:>26}{speed:>18}{m.turn_onset:>7.1f} s{m.brake_onset:>7.1f} s"
+                     f"{m.braking:>9}{ret:>11}{res.time_loss.get(u.name, 0.0):>9.2f} s"
+                     f"{res.offset.get(u.name, 0.0):>8.1f} m")
+    flown = {(s.first, s.second): s for s in check.separations}
+    lines += ["", f"{'pair':<16}{'planned min (mi)':>17}{'at (s)':>9}{'flown min (mi)':>16}{'permitted':>11}"]
+    for s in res.separations:
+        f = flown.get((s.first, s.second))
+        lines.append(f"{s.first + '-' + s.second:<16}{s.distance / NMI:>17.6f}{s.time:>9.1f}"
+                     f"{(f.distance / NMI if f else math.nan):>16.6f}{enc.d_min / NMI:>9.3f} mi")
+    for z in res.zone_clearances:
+        lines.append(f"{z.first + '-' + z.second:<16}{z.distance / NMI:>17.6f}{z.time:>9.1f}   (zone centre)")
+    lines += ["", f"status {res.status.value}" + (f": {res.reason}" if res.reason else ""),
+              f"objective {res.objective:.6g}   method {res.stats.method}, {res.stats.starts} starts, "
+              f"solve {res.stats.solve_time:.3f} s (+ build {res.stats.build_time:.3f} s)",
+              f"verified by independent simulation: {'yes' if check.ok else 'NO'}"
+              + (f" ({'; '.join(check.violations)})" if check.violations else "")]
+    return "\n".join(lines)
+
+
+def _solve_json(res, check) -> dict:
+    """The machine-readable result of ``solve`` (SI units, degrees for courses)."""
+    def finite(x: float):
+        return x if math.isfinite(x) else None  # JSON has no inf
+
+    flown = {(s.first, s.second): s for s in check.separations}
+    return {
+        "status": res.status.value, "reason": res.reason, "objective": finite(res.objective),
+        "method": res.stats.method, "verified": check.ok, "d_min": res.encounter.d_min,
+        "manoeuvres": [{"uav": m.uav, "course_deg": m.course_deg, "course_change_deg": m.course_change_deg,
+                        "speed": m.speed, "turn_onset": m.turn_onset, "brake_onset": m.brake_onset,
+                        "braking": m.braking, "return_time": finite(m.return_time),
+                        "time_loss": res.time_loss.get(m.uav, 0.0), "offset": res.offset.get(m.uav, 0.0)}
+                       for m in res.manoeuvres],
+        "separations": [{"first": s.first, "second": s.second, "distance": s.distance, "time": s.time,
+                         "flown": flown[(s.first, s.second)].distance if (s.first, s.second) in flown else None}
+                        for s in res.separations],
+    }
+
+
+def _worst_pair(enc: Encounter) -> tuple[int, int]:
+    """The pair with the smallest closest approach (the analytic method's pair)."""
+    import numpy as np
+
+    from .analytic import disturbance_matrix
+
+    d = disturbance_matrix(enc).distance
+    a, b = np.unravel_index(int(np.argmin(d)), d.shape)
+    return (int(a), int(b)) if a < b else (int(b), int(a))
+
+
+def _analytic(scenario, as_json: bool) -> tuple[str, int]:
+    """The paper's procedure: nearest safe courses of the most dangerous pair, then the joint check
+    of that manoeuvre against every other UAV (instantaneous manoeuvres)."""
+    from .analytic import nearest_safe_courses
+    from .analytic.third import check_joint_manoeuvre
+
+    enc = scenario.encounter
+    a, b = _worst_pair(enc)
+    pair = enc.pair(a, b)
+    best = nearest_safe_courses(pair)
+    names = (enc.uavs[a].name, enc.uavs[b].name)
+    courses = {names[0]: best.course1_deg, names[1]: best.course2_deg} if best.status.value == "optimal" else {}
+    joint = check_joint_manoeuvre(enc, courses)
+    after = joint.after
+    seps = [{"first": after.names[i], "second": after.names[j], "distance": float(after.distance[i, j]),
+             "time": float(after.time[i, j])} for i in range(len(enc.uavs)) for j in range(i + 1, len(enc.uavs))]
+    ok = best.status.solved and joint.acceptable
+    if as_json:
+        out = {"status": best.status.value, "reason": best.reason, "objective": best.cost, "method": "analytic",
+               "pair": list(names), "acceptable": joint.acceptable,
+               "manoeuvres": [{"uav": u.name, "course_deg": courses.get(u.name, u.course_deg), "speed": u.speed}
+                              for u in enc.uavs], "separations": seps}
+        return json.dumps(out, indent=2), 0 if ok else 1
+    lines = [f"analytic method on the most dangerous pair {names[0]}-{names[1]} (instantaneous manoeuvres)",
+             describe(pair), "", "joint check of the course manoeuvre against every UAV:"]
+    lines += [f"  {s['first']}-{s['second']}: D_min {s['distance'] / NMI:.3f} mi at {s['time']:.1f} s" for s in seps]
+    lines.append(f"acceptable: {'yes' if joint.acceptable else 'NO: another pair loses separation'}")
+    return "\n".join(lines), 0 if ok else 1
+
+
+def _plot_solve(res, target: Path, stem: str) -> list[Path]:
+    """One PNG (a ``.png`` target) or a folder of figures."""
+    from .figures import bands_figure, resolution_figure, separation_figure, trajectories_figure
+
+    if target.suffix.lower() == ".png":
+        target.parent.mkdir(parents=True, exist_ok=True)
+        resolution_figure(res).savefig(target, dpi=110)
+        return [target]
+    target.mkdir(parents=True, exist_ok=True)
+    figures = {"trajectories": trajectories_figure(res), "separation": separation_figure(res),
+               "bands": bands_figure(res.encounter)}
+    paths = []
+    for name, fig in figures.items():
+        paths.append(target / f"{stem}_{name}.png")
+        fig.savefig(paths[-1], dpi=110)
+    return paths
+
+
+def _cmd_solve(args) -> int:
+    from .optimiser import solve
+    from .scenario import load_scenario
+
+    scenario = load_scenario(args.file)
+    if args.method == "analytic":
+        text, code = _analytic(scenario, args.json)
+        print(text)
+        return code
+    res = solve(scenario.encounter, method=args.method, weights=scenario.weights, limits=scenario.limits)
+    check = res.verify()
+    print(json.dumps(_solve_json(res, check), indent=2) if args.json else _solve_report(scenario, res, check))
+    if args.plot is not None:
+        for path in _plot_solve(res, args.plot, scenario.name):
+            print(f"wrote {path}", file=sys.stderr if args.json else sys.stdout)
+    return 0 if res.status.solved and check.ok else 1
+
+
+def _cmd_areas(args) -> int:
+    from .figures import areas_figure, bands_figure
+    from .scenario import load_scenario
+
+    enc = load_scenario(args.file).encounter
+    a, b = (enc.index(n) for n in args.pair) if args.pair else _worst_pair(enc)
+    names = (enc.uavs[a].name, enc.uavs[b].name)
+    args.plot.parent.mkdir(parents=True, exist_ok=True)
+    areas_figure(enc.pair(a, b), names=names).savefig(args.plot, dpi=100)
+    print(f"wrote {args.plot} (pair {names[0]}-{names[1]})")
+    if len(enc.uavs) > 2:
+        bands = args.plot.with_name(f"{args.plot.stem}_bands{args.plot.suffix}")
+        bands_figure(enc).savefig(bands, dpi=100)
+        print(f"wrote {bands} (bands of all {len(enc.uavs)} UAVs)")
+    return 0
+
+
+QUICK = {"paper": None, "circle": ["--n", "3", "5"], "column": ["--models", "instantaneous"],
+         "dynamic": ["--count", "6"]}
+"""Arguments of each validation campaign for ``deconflict validate`` (a minute or so)."""
+FULL = {"paper": None, "circle": [], "column": [], "dynamic": ["--count", "1000", "--workers", "2"]}
+"""The same for ``deconflict validate --full`` (as ``make validate``; the dynamic campaign takes long)."""
+
+
+def _cmd_validate(args) -> int:
+    import importlib
+
+    code = 0
+    for name, argv in (FULL if args.full else QUICK).items():
+        try:
+            module = importlib.import_module(f"validation.{name}")
+        except ImportError as exc:
+            raise DeconflictError(f"the validation campaigns are not installed ({exc}); "
+                                  "run from the project or install it") from exc
+        print(f"\n== validation.{name} {' '.join(argv or [])}", flush=True)
+        code = max(code, module.main() if argv is None else module.main(argv))
+    return code
+
+
+def _cmd_study(args) -> int:
+    try:
+        from .study import study_main
+    except ImportError as exc:
+        raise DeconflictError(f"sensitivity studies are not available: {exc}") from exc
+    return study_main(args.file, args.out, workers=args.workers, scheduler=args.scheduler)
+
+
+def _cmd_example(args) -> int:
     title, pair = EXAMPLES[args.name]
     print(title)
     print(describe(pair))
     return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="deconflict", description=__doc__.splitlines()[0],
+                                     epilog="encounter file schema: python -c 'import deconflict_opt.scenario as s; "
+                                            "help(s)'")
+    sub = parser.add_subparsers(dest="command", required=True)
+    ex = sub.add_parser("example", help="resolve one of the paper's encounters analytically")
+    ex.add_argument("name", nargs="?", default="fig7", choices=sorted(EXAMPLES))
+    ex.set_defaults(run=_cmd_example)
+    so = sub.add_parser("solve", help="resolve an encounter file: manoeuvres, separations, status")
+    so.add_argument("file", type=Path, help="encounter file (TOML)")
+    so.add_argument("--method", choices=["ipopt", "sqp", "sqpmethod", "analytic"], default="ipopt")
+    so.add_argument("--json", action="store_true", help="machine-readable output")
+    so.add_argument("--plot", type=Path, default=None, metavar="PNG_OR_DIR",
+                    help="a .png (trajectories and separations) or a folder (one figure each, and the bands)")
+    so.set_defaults(run=_cmd_solve)
+    ar = sub.add_parser("areas", help="draw the dangerous areas and bands of an encounter")
+    ar.add_argument("file", type=Path)
+    ar.add_argument("--plot", type=Path, required=True, metavar="PNG")
+    ar.add_argument("--pair", nargs=2, metavar=("UAV", "UAV"), default=None,
+                    help="the pair to draw (default: the most dangerous)")
+    ar.set_defaults(run=_cmd_areas)
+    va = sub.add_parser("validate", help="the validation campaigns with their tables (quick by default)")
+    va.add_argument("--full", action="store_true", help="the full campaigns (as make validate; long)")
+    va.set_defaults(run=_cmd_validate)
+    st = sub.add_parser("study", help="a sensitivity study")
+    st.add_argument("file", type=Path, help="study file (TOML)")
+    st.add_argument("--out", type=Path, required=True, metavar="DIR")
+    where = st.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None, metavar="N", help="local worker processes")
+    where.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="a Dask scheduler")
+    st.set_defaults(run=_cmd_study)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except DeconflictError as exc:
+        print(f"deconflict: error: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

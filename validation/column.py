@@ -60,9 +60,14 @@ class Row:
     manoeuvres: str
 
 
-def run(plot_dir: Path | None = None) -> list[Row]:
+MODELS = {"instantaneous": Vehicle.ideal, "dynamic": lambda: Vehicle.load("paper")}
+"""Model name -> the vehicle of every UAV."""
+
+
+def run(plot_dir: Path | None = None, models: tuple[str, ...] = tuple(MODELS)) -> list[Row]:
     rows = []
-    for model, vehicle in (("instantaneous", Vehicle.ideal()), ("dynamic", Vehicle.load("paper"))):
+    for model in models:
+        vehicle = MODELS[model]()
         for name, enc in scenarios(vehicle).items():
             for method in ("ipopt", "sqp"):
                 t = time.perf_counter()
@@ -97,8 +102,9 @@ def table(rows: list[Row]) -> str:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--plot", type=Path, default=None, help="folder for the figures")
+    parser.add_argument("--models", nargs="+", choices=list(MODELS), default=list(MODELS))
     args = parser.parse_args(argv)
-    rows = run(args.plot)
+    rows = run(args.plot, tuple(args.models))
     print(table(rows))
     return 0 if all(r.status is Status.OPTIMAL and r.verified for r in rows) else 1
 
