@@ -57,6 +57,10 @@ class Weights:
                    _checks.positive(f"Weights.responsibility[{k!r}]", v) for k, v in self.responsibility.items()}
         object.__setattr__(self, "responsibility", MappingProxyType(checked))
 
+    def __reduce__(self):
+        """Pickle through the constructor (the read-only mapping as a dict): Weights travel to workers."""
+        return type(self), (self.course, self.speed, self.speed_scale, self.time, dict(self.responsibility))
+
 
 @dataclass(frozen=True)
 class Limits:
