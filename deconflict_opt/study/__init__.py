@@ -1,0 +1,40 @@
+"""Sensitivity studies: how the manoeuvre and its cost depend on the encounter and the vehicles.
+
+A :class:`Study` is a base encounter, :class:`Parameter` s (each sets one quantity over a grid or a
+distribution within bounds) and a :class:`Sampler`. :func:`run_study` solves every sample — in this
+process, on a local process pool or on a Dask cluster — and writes the results in chunk files as
+they come, so that a crash loses at most the chunks in flight and a rerun resumes where it stopped.
+:func:`load_results` reads them back as one pandas DataFrame; :func:`sobol_indices` and
+:func:`morris_indices` (SALib) and :func:`plot_scatter` / :func:`plot_indices` analyse them.
+:func:`load_study` reads a study file; :func:`study_main` is what ``deconflict study`` runs.
+
+Targets (what a parameter sets; SI units, degrees where the name ends in ``_deg``)::
+
+    d_min                                  the permitted distance
+    pair.<bearing_deg|distance|course1_deg|speed1|course2_deg|speed2>
+                                           UAVs 0 and 1 in the paper's relative form (UAV 1 moves)
+    uav[<i|name>].<x|y|course_deg|speed>   one UAV
+    vehicle.<field>                        every UAV's vehicle; uav[<i|name>].vehicle.<field> one UAV's
+                                           (min_speed, max_speed, max_turn_rate_deg_s, turn_lag,
+                                           max_accel, and the braking law's mass, mu, v_p)
+    zone[<i|name>].<x|y|radius>            a keep-out zone
+
+Parameters are applied in their order. Determinism: the samples depend only on the study (its seed
+above all); sample ``i`` carries the seed ``SeedSequence([seed, i])`` (the ``random`` sampler draws
+it from that seed alone), so results do not depend on chunking, workers or order of completion.
+The compiled NLPs are cached per process (:func:`deconflict_opt.formulation.compiled`): every worker
+builds each NLP structure once, not once per task (the ``nlp_built`` column shows where).
+
+Needs the ``study`` extra (pandas, SALib, distributed, pyarrow, tqdm), imported only when used.
+"""
+
+from __future__ import annotations
+
+from .analysis import morris_indices, plot_indices, plot_scatter, sobol_indices
+from .files import load_study, study_main, summary
+from .run import StudyRun, load_results, run_study, solve_chunk
+from .spec import Distribution, Parameter, Sampler, Study, sample_seed
+
+__all__ = ["Distribution", "Parameter", "Sampler", "Study", "StudyRun", "load_results", "load_study",
+           "morris_indices", "plot_indices", "plot_scatter", "run_study", "sample_seed", "sobol_indices",
+           "solve_chunk", "study_main", "summary"]

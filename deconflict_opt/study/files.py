@@ -1,0 +1,174 @@
+"""Study files (TOML), and the command line's entry :func:`study_main`."""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .. import _checks
+from ..errors import DeconflictError, InvalidInputError, InvalidTypeError
+from .analysis import morris_indices, plot_indices, plot_scatter, sobol_indices
+from .run import StudyRun, load_results, run_study
+from .spec import Parameter, Sampler, Study, count, enum
+from .targets import parse_target
+
+
+_STUDY_KEYS = {"name", "encounter", "sampler", "samples", "levels", "seed", "method", "verify", "outputs", "chunk_size"}
+_PARAMETER_KEYS = {"name", "target", "low", "high", "values", "distribution", "mean", "std"}
+_LENGTH_FIELDS = {"d_min", "distance", "x", "y", "radius"}
+_SPEED_FIELDS = {"speed1", "speed2", "speed", "min_speed", "max_speed", "v_p"}
+
+
+def load_study(path) -> Study:
+    """Read a study file (TOML).
+
+    Schema (SI units, degrees where a name ends in ``_deg``; unknown keys are errors)::
+
+        [study]
+        name = "fig7-d_min"            # default: the file's stem
+        encounter = "fig7.toml"        # required: an encounter file (deconflict_opt.scenario),
+                                       # relative to this file; its weights and limits are the study's
+        sampler = "saltelli"           # grid | lhs | random | saltelli | morris (default lhs)
+        samples = 64                   # n of the sampler (Sampler); saltelli: a power of 2
+        levels = 5                     # grid points of a parameter without values
+        seed = 0
+        method = "ipopt"               # ipopt | sqp | sqpmethod
+        verify = false                 # also fly every answer
+        outputs = ["objective"]        # result columns whose indices the summary reports
+        chunk_size = 500               # samples per chunk file
+
+        [[parameter]]                  # one or more
+        name = "d_min"                 # required: its result column
+        target = "d_min"               # required: the quantity it sets (module docstring)
+        low = { value = 0.8, unit = "NM" }     # lengths and speeds may carry units
+        high = { value = 1.2, unit = "NM" }    # (as in encounter files); other quantities are SI
+        distribution = "uniform"       # uniform | loguniform | normal (with mean, std)
+        # values = [1500.0, 1852.0]    # an explicit grid instead of low and high
+
+    Every error is an :class:`~deconflict_opt.errors.InvalidInputError` naming the file, the field
+    and the value.
+    """
+    from ..scenario import _File, load_scenario
+
+    if not isinstance(path, (str, os.PathLike)):
+        raise InvalidTypeError(f"study file path must be a str or path, got {path!r}")
+    path = Path(path)
+    f = _File(str(path))
+    data = _read_toml(path)
+    f.table("(top level)", data, {"study", "parameter"}, ("study", "parameter"))
+    head = f.table("study", data["study"], _STUDY_KEYS, ("encounter",))
+    if not isinstance(head["encounter"], str):
+        raise f.error("study.encounter", f"must be the path of an encounter file, got {head['encounter']!r}")
+    scenario = load_scenario(path.parent / head["encounter"])
+    params = [_parameter(f, f"parameter[{i}]", entry)
+              for i, entry in enumerate(f.tables("parameter", data["parameter"], _PARAMETER_KEYS, ("name", "target")))]
+    options = {k: head[k] for k in _STUDY_KEYS - {"encounter", "outputs"} if k in head}
+    if "outputs" in head:
+        if not isinstance(head["outputs"], list):
+            raise f.error("study.outputs", f"must be a list of result columns, got {head['outputs']!r}")
+        options["outputs"] = tuple(head["outputs"])
+    options.setdefault("name", path.stem)
+    for key, value in options.items():  # each alone first, so that an error names its field
+        _check_option(f, key, value)
+    return f.build("study", Study, scenario.encounter, tuple(params), weights=scenario.weights,
+                   limits=scenario.limits, **options)
+
+
+def _read_toml(path: Path) -> dict:
+    import tomllib
+
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InvalidInputError(f"{path}: cannot read study file: {exc}") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise InvalidInputError(f"{path}: malformed TOML: {exc}") from exc
+
+
+def _check_option(f, key: str, value) -> None:
+    """One [study] value through the check Study applies to it (errors name study.<key> and the value)."""
+    checks = {"samples": count, "levels": count, "chunk_size": count,
+              "seed": lambda k, v: count(k, v, minimum=0), "verify": _checks.boolean, "name": _checks.text,
+              "sampler": lambda k, v: enum(Sampler, k, v)}
+    if key in checks:
+        f.build(f"study.{key}", checks[key], f"study.{key}", value)
+    elif key == "method":
+        from ..optimiser import _method
+
+        f.build("study.method", _method, value)
+
+
+def _parameter(f, where: str, entry: dict) -> Parameter:
+    from ..scenario import LENGTH_UNITS, SPEED_UNITS
+
+    if not isinstance(entry["target"], str):
+        raise f.error(f"{where}.target", f"must be a string, got {entry['target']!r}")
+    target = f.build(f"{where}.target", parse_target, entry["target"])
+
+    units = LENGTH_UNITS if (target.field or target.kind) in _LENGTH_FIELDS else \
+        SPEED_UNITS if target.field in _SPEED_FIELDS else {}
+    kwargs = {k: entry[k] for k in ("name", "target", "distribution") if k in entry}
+    for key in ("low", "high", "mean", "std"):
+        if key in entry:
+            kwargs[key] = f.quantity(f"{where}.{key}", entry[key], units)
+    if "values" in entry:
+        if not isinstance(entry["values"], list) or not entry["values"]:
+            raise f.error(f"{where}.values", f"must be a non-empty list, got {entry['values']!r}")
+        kwargs["values"] = tuple(f.quantity(f"{where}.values[{i}]", v, units) for i, v in enumerate(entry["values"]))
+    return f.build(where, Parameter, **kwargs)
+
+
+# ----------------------------------------------------------------- the command line's entry
+
+
+def study_main(path, out_dir, workers: int | None = None, scheduler: str | None = None) -> int:
+    """Run a study file to the end (resuming), print a summary and write figures to ``out_dir``.
+
+    What ``deconflict study FILE.toml --out DIR [--workers N | --scheduler tcp://HOST:PORT]`` runs.
+    Returns the exit code: 0, or 2 after printing the error of a bad study file or argument.
+    """
+    try:
+        study = load_study(path)
+        run = run_study(study, out_dir, workers=workers, scheduler=scheduler)
+    except DeconflictError as exc:
+        print(f"deconflict study: error: {exc}", file=sys.stderr)
+        return 2
+    results = load_results(out_dir)
+    for line in summary(study, run, results):
+        print(line)
+    return 0
+
+
+def summary(study: Study, run: StudyRun, results) -> list[str]:
+    """The lines :func:`study_main` prints; writes the figures it names."""
+    out = run.out_dir
+    lines = [f"study {study.name!r}: {run.samples} samples ({study.sampler.value}, {len(study.parameters)} parameters, "
+             f"{study.method}) in {run.chunks} chunks; {run.solved} solved now, {run.resumed} resumed, "
+             f"{run.seconds:.1f} s on {run.engine}",
+             "statuses: " + ", ".join(f"{k} {v}" for k, v in results["status"].value_counts().items())]
+    for output in study.outputs:
+        y = results[output].to_numpy(dtype=float) if output in results.columns else None
+        if y is None:
+            lines.append(f"{output}: not a result column")
+            continue
+        q = np.nanpercentile(y, [5, 50, 95]) if np.isfinite(y).any() else [math.nan] * 3
+        lines.append(f"{output}: median {q[1]:.6g} (5% {q[0]:.6g}, 95% {q[2]:.6g})")
+        plot_scatter(study, results, output, out / f"scatter_{output}.png")
+        lines.append(f"  figure {out / f'scatter_{output}.png'}")
+    lines.append(f"solve time: median {1e3 * results['solve_time'].median():.2f} ms per sample")
+    analyses = {Sampler.SALTELLI: ("Sobol", sobol_indices), Sampler.MORRIS: ("Morris", morris_indices)}
+    if study.sampler in analyses:
+        title, analyse = analyses[study.sampler]
+        known = [o for o in study.outputs if o in results.columns]
+        try:
+            indices = analyse(study, results, known)
+        except InvalidInputError as exc:
+            return lines + [f"{title} indices: not computed: {exc}"]
+        lines += [f"{title} indices:", indices.to_string(float_format=lambda x: f"{x:.3f}")]
+        plot_indices(indices, out / f"{title.lower()}.png", f"{study.name}: {title} indices")
+        lines.append(f"  figure {out / f'{title.lower()}.png'}")
+    return lines
