@@ -221,13 +221,15 @@ FULL = {"paper": None, "circle": [], "column": [], "dynamic": ["--count", "1000"
 def _cmd_validate(args) -> int:
     import importlib
 
+    if Path("validation", "__init__.py").is_file() and str(Path.cwd()) not in sys.path:
+        sys.path.insert(0, str(Path.cwd()))  # the campaigns live in the project, not in the installed package
     code = 0
     for name, argv in (FULL if args.full else QUICK).items():
         try:
             module = importlib.import_module(f"validation.{name}")
         except ImportError as exc:
             raise DeconflictError(f"the validation campaigns are not installed ({exc}); "
-                                  "run from the project or install it") from exc
+                                  "run from the project's root folder") from exc
         print(f"\n== validation.{name} {' '.join(argv or [])}", flush=True)
         code = max(code, module.main() if argv is None else module.main(argv))
     return code

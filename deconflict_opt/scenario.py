@@ -146,12 +146,13 @@ class _File:
             raise self.error(f"{path}.unit", f"unknown unit {value['unit']!r}; expected one of {list(units)}")
         return self.number(f"{path}.value", value["value"]) * units[value["unit"]]
 
-    def build(self, path: str, make, *args, **kwargs):
-        """Construct a library object, prefixing its own validation error with the file and field."""
+    def build(self, path: str, make, *args, written: str = "", **kwargs):
+        """Construct a library object, prefixing its own validation error with the file and field (and
+        ``written``: the values as the file gives them, where the error shows them converted to SI)."""
         try:
             return make(*args, **kwargs)
         except (ValueError, TypeError) as exc:
-            raise self.error(path, str(exc)) from exc
+            raise self.error(path, f"{exc}{written and f' (in the file: {written})'}") from exc
 
 
 def load_scenario(path: str | os.PathLike) -> Scenario:
@@ -264,7 +265,8 @@ def _uav(f: _File, path: str, entry: dict, earlier: list[UAV], default_vehicle: 
         flags.update(can_turn=False, can_change_speed=False)
     return f.build(path, UAV, entry["name"], x, y, f.number(f"{path}.course_deg", entry["course_deg"]),
                    f.quantity(f"{path}.speed", entry["speed"], SPEED_UNITS), vehicle,
-                   can_turn=flags.get("can_turn", True), can_change_speed=flags.get("can_change_speed", True))
+                   can_turn=flags.get("can_turn", True), can_change_speed=flags.get("can_change_speed", True),
+                   written=f"speed = {entry['speed']!r}")
 
 
 # ------------------------------------------------------------------ writing
