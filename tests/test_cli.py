@@ -37,3 +37,125 @@ def test_entry_point_is_installed():
     assert exe, "the 'deconflict' console script is not installed"
     out = subprocess.run([exe, "example", "fig7"], capture_output=True, text=True, check=True).stdout
     assert "Figure 7" in out
+
+
+# ------------------------------------------------------------ encounter files
+
+EXAMPLES_DIR = Path(__file__).resolve().parents[1] / "examples"
+
+
+def test_solve_prints_the_tables(capsys):
+    assert main(["solve", str(EXAMPLES_DIR / "fig7.toml")]) == 0
+    out = capsys.readouterr().out
+    for word in ("UAV1", "UAV2", "course (deg)", "speed (kn)", "time loss", "UAV1-UAV2", "flown min (mi)",
+                 "status optimal", "verified by independent simulation: yes"):
+        assert word in out, word
+
+
+def test_solve_json_is_machine_readable(capsys):
+    import json
+    import math
+
+    from deconflict_opt.analytic import closest_approach
+    from deconflict_opt.scenario import load_encounter
+
+    assert main(["solve", str(EXAMPLES_DIR / "fig7.toml"), "--method", "sqp", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["status"] == "optimal" and out["verified"] and out["objective"] > 0
+    assert [m["uav"] for m in out["manoeuvres"]] == ["UAV1", "UAV2"]
+    assert [(s["first"], s["second"]) for s in out["separations"]] == [("UAV1", "UAV2")]
+    # independent check: the printed courses give D_min = d_min by the closed-form closest approach
+    m1, m2 = out["manoeuvres"]
+    pair = load_encounter(EXAMPLES_DIR / "fig7.toml").pair().with_motion(m1["course_deg"], m1["speed"],
+                                                                          m2["course_deg"], m2["speed"])
+    assert math.isclose(closest_approach(pair).distance, out["d_min"], rel_tol=1e-6)
+
+
+def test_solve_analytic_on_a_pair(capsys):
+    assert main(["solve", str(EXAMPLES_DIR / "fig7.toml"), "--method", "analytic"]) == 0
+    out = capsys.readouterr().out
+    assert "52.11°" in out and "328.63°" in out and "acceptable: yes" in out
+
+
+def test_analytic_pair_manoeuvre_fails_with_the_third_uav(capsys):
+    import json
+
+    assert main(["solve", str(EXAMPLES_DIR / "three_uav.toml"), "--method", "analytic", "--json"]) == 1
+    out = json.loads(capsys.readouterr().out)
+    assert out["acceptable"] is False and len(out["separations"]) == 3
+
+
+def test_solve_plot_png_and_folder(tmp_path, capsys):
+    assert main(["solve", str(EXAMPLES_DIR / "fig8.toml"), "--plot", str(tmp_path / "one.png")]) == 0
+    assert (tmp_path / "one.png").stat().st_size > 5000
+    assert main(["solve", str(EXAMPLES_DIR / "fig8.toml"), "--plot", str(tmp_path / "figs")]) == 0
+    names = sorted(p.name for p in (tmp_path / "figs").iterdir())
+    assert names == ["fig8_bands.png", "fig8_separation.png", "fig8_trajectories.png"]
+
+
+def test_areas_writes_the_areas_and_the_bands(tmp_path, capsys):
+    assert main(["areas", str(EXAMPLES_DIR / "three_uav.toml"), "--plot", str(tmp_path / "a.png"),
+                 "--pair", "UAV1", "UAV2"]) == 0
+    assert (tmp_path / "a.png").stat().st_size > 5000 and (tmp_path / "a_bands.png").stat().st_size > 5000
+    assert "pair UAV1-UAV2" in capsys.readouterr().out
+
+
+def test_areas_needs_a_plot(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["areas", str(EXAMPLES_DIR / "fig7.toml")])
+    assert exc.value.code == 2
+
+
+def test_malformed_file_is_exit_2_naming_file_field_value(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text((EXAMPLES_DIR / "fig7.toml").read_text().replace('unit = "kn"', 'unit = "mph"', 1))
+    assert main(["solve", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "bad.toml" in err and "uav[0].speed.unit" in err and "'mph'" in err
+
+
+def test_unknown_pair_name_is_exit_2(capsys):
+    assert main(["areas", str(EXAMPLES_DIR / "fig7.toml"), "--plot", "x.png", "--pair", "UAV1", "Nobody"]) == 2
+    assert "Nobody" in capsys.readouterr().err
+
+
+def test_missing_file_is_exit_2(tmp_path, capsys):
+    assert main(["solve", str(tmp_path / "none.toml")]) == 2
+    assert "none.toml" in capsys.readouterr().err
+
+
+def test_no_manoeuvre_is_exit_1(tmp_path, capsys):
+    # neither UAV may manoeuvre: the status is not a solution, and the exit code says so
+    text = (EXAMPLES_DIR / "fig7.toml").read_text().replace("course_deg = 315", "course_deg = 315\ncooperative = false")
+    text = text.replace("course_deg = 45", "course_deg = 45\ncooperative = false")
+    (tmp_path / "stuck.toml").write_text(text)
+    assert main(["solve", str(tmp_path / "stuck.toml")]) == 1
+    assert "status optimal" not in capsys.readouterr().out
+
+
+def test_validate_runs_the_campaigns(monkeypatch, capsys):
+    from deconflict_opt import cli
+
+    monkeypatch.setattr(cli, "QUICK", {"paper": None, "circle": ["--n", "3", "3", "--methods", "ipopt"]})
+    assert main(["validate"]) == 0
+    out = capsys.readouterr().out
+    assert "== validation.paper" in out and "== validation.circle" in out and "0 failed" in out
+    assert set(cli.FULL) == {"paper", "circle", "column", "dynamic"} and set(cli.QUICK) <= set(cli.FULL)
+
+
+def test_study_options_are_exclusive(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["study", "s.toml", "--out", "d", "--workers", "2", "--scheduler", "tcp://h:1"])
+    assert exc.value.code == 2
+
+
+def test_study_is_passed_to_study_main(monkeypatch, tmp_path):
+    import types
+
+    calls = []
+    fake = types.ModuleType("deconflict_opt.study")
+    fake.study_main = lambda path, out_dir, workers=None, scheduler=None: calls.append(
+        (path, out_dir, workers, scheduler)) or 0
+    monkeypatch.setitem(sys.modules, "deconflict_opt.study", fake)
+    assert main(["study", "s.toml", "--out", str(tmp_path), "--workers", "3"]) == 0
+    assert calls == [(Path("s.toml"), tmp_path, 3, None)]
