@@ -12,8 +12,8 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e ".[dev]"
 	touch $(STAMP)
 
-run: $(STAMP)  ## the main job: resolve the paper's Figure 7 encounter analytically
-	$(VENV)/bin/deconflict example fig7
+run: $(STAMP)  ## the main job: solve the paper's three-UAV example with the optimiser, figures to figures/
+	$(VENV)/bin/deconflict solve examples/three_uav.toml --plot figures
 
 test: $(STAMP)  ## the whole test suite
 	$(PY) -m pytest
