@@ -1,0 +1,395 @@
+"""Sensitivity studies: samplers, targets, chunk files and resuming, serial = process pool = Dask,
+Sobol and Morris indices against known answers, study files."""
+
+import dataclasses
+import math
+import pickle
+
+import numpy as np
+import pytest
+
+from deconflict_opt import KNOT, NMI, Encounter, InvalidInputError, KeepOutZone, Pair, Status, Vehicle, Weights, solve
+from deconflict_opt.study import (Parameter, Sampler, Study, load_results, load_study, morris_indices, plot_indices,
+                                  plot_scatter, run_study, sample_seed, sobol_indices, study_main)
+from deconflict_opt.study import run as study_run
+from independent import d_min_of
+
+pd = pytest.importorskip("pandas")
+
+FIG7 = Pair(90, 3 * NMI, 45, 15 * KNOT, 315, 20 * KNOT, NMI)
+BASE = Encounter.from_pair(FIG7, Vehicle.ideal())
+SEPARATION_RTOL = 1e-9   # the optimum lies on the boundary (resolution.VERIFY_RTOL)
+TIMING = ["solve_time", "build_time", "nlp_built", "pid"]  # differ between runs by nature
+D_MIN = Parameter("d_min", "d_min", 0.8 * NMI, 1.2 * NMI)
+IRRELEVANT = Parameter("vmax", "vehicle.max_speed", 15.0, 30.0)
+"""Above both programme speeds, and speeds may only decrease (Limits' default): no effect at all."""
+
+
+def _study(**kw) -> Study:
+    kw.setdefault("parameters", (D_MIN, Parameter("speed2", "uav[1].speed", 16 * KNOT, 24 * KNOT)))
+    return Study(BASE, **kw)
+
+
+def _same_results(a, b) -> None:
+    pd.testing.assert_frame_equal(a.drop(columns=TIMING), b.drop(columns=TIMING), check_exact=True)
+
+
+# ----------------------------------------------------------------- samplers
+
+
+def test_sample_counts_and_bounds():
+    d = 2
+    assert _study(sampler="grid", levels=3).sample_values().shape == (9, d)
+    grid = Study(BASE, (dataclasses.replace(D_MIN, low=None, high=None, values=(1500.0, 1852.0)),
+                        Parameter("speed2", "uav[1].speed", 8.0, 12.0)), sampler="grid", levels=4).sample_values()
+    assert grid.shape == (8, 2) and set(grid[:, 0]) == {1500.0, 1852.0}
+    np.testing.assert_array_equal(sorted(set(grid[:, 1])), np.linspace(8.0, 12.0, 4))
+    for sampler, n, size in (("lhs", 50, 50), ("random", 50, 50), ("saltelli", 16, 16 * (d + 2)),
+                             ("morris", 10, 10 * (d + 1))):
+        s = _study(sampler=sampler, samples=n, seed=7)
+        values = s.sample_values()
+        assert s.size == size and values.shape == (size, d), sampler
+        for j, p in enumerate(s.parameters):
+            assert p.low <= values[:, j].min() and values[:, j].max() <= p.high, (sampler, p.name)
+        np.testing.assert_array_equal(values, _study(sampler=sampler, samples=n, seed=7).sample_values())
+        assert not np.array_equal(values, _study(sampler=sampler, samples=n, seed=8).sample_values())
+
+
+def test_latin_hypercube_has_one_sample_per_stratum():
+    u = _study(sampler="lhs", samples=40, seed=3).unit_samples()
+    for j in range(u.shape[1]):
+        assert sorted(np.floor(u[:, j] * 40).astype(int)) == list(range(40))
+
+
+def test_random_sampler_draws_sample_i_from_its_own_seed():
+    u = _study(sampler="random", samples=5, seed=11).unit_samples()
+    np.testing.assert_array_equal(u[3], np.random.default_rng(np.random.SeedSequence([11, 3])).random(2))
+    assert sample_seed(11, 3) == int(np.random.SeedSequence([11, 3]).generate_state(1)[0])
+
+
+def test_distributions_stay_in_their_bounds():
+    u = np.linspace(0.0, 1.0, 1001)
+    log = Parameter("mu", "vehicle.max_speed", 12.0, 1200.0, distribution="loguniform").from_unit(u)
+    assert log[0] == pytest.approx(12.0) and log[-1] == pytest.approx(1200.0) and log[500] == pytest.approx(120.0)
+    normal = Parameter("d", "d_min", 1000.0, 3000.0, distribution="normal", mean=1852.0, std=200.0)
+    assert normal.from_unit(u).min() == 1000.0 and normal.from_unit(u).max() == 3000.0
+    wide = dataclasses.replace(normal, low=852.0, high=2852.0)   # ±5σ: the truncation is negligible
+    phi = 0.5 * (1 + math.erf(1 / math.sqrt(2)))                 # one σ above the mean
+    np.testing.assert_allclose(wide.from_unit([0.5, phi, 1 - phi]), [1852.0, 2052.0, 1652.0], rtol=1e-6)
+
+
+# ----------------------------------------------------------------- targets
+
+
+def test_targets_set_the_quantities_they_name():
+    paper = Vehicle.load("paper")
+    base = Encounter.from_pair(FIG7, paper, hazards=(KeepOutZone("tower", 0.0, 9000.0, 500.0),))
+    params = (Parameter("D", "pair.distance", 2 * NMI, 4 * NMI), Parameter("v2", "uav[UAV2].speed", 5.0, 6.0),
+              Parameter("mu", "vehicle.mu", 0.01, 0.1), Parameter("rate", "uav[0].vehicle.max_turn_rate_deg_s", 1.0, 5.0),
+              Parameter("r", "zone[tower].radius", 100.0, 900.0))
+    enc = Study(base, params, samples=2).encounter_at([2.5 * NMI, 5.5, 0.05, 2.0, 300.0])
+    expected = Encounter.from_pair(dataclasses.replace(FIG7, distance=2.5 * NMI, speed2=5.5), paper)
+    assert enc.pair(0, 1).distance == pytest.approx(2.5 * NMI) and enc.pair(0, 1).bearing_deg == pytest.approx(90.0)
+    assert (enc.uavs[1].x, enc.uavs[1].y) == pytest.approx((expected.uavs[1].x, expected.uavs[1].y))
+    assert enc.uavs[1].speed == 5.5 and enc.uavs[0].speed == FIG7.speed1
+    assert [u.vehicle.braking.mu for u in enc.uavs] == [0.05, 0.05]
+    assert [u.vehicle.max_turn_rate_deg_s for u in enc.uavs] == [2.0, paper.max_turn_rate_deg_s]
+    assert enc.zones[0].radius == 300.0 and enc.zones[0].x == 0.0
+
+
+@pytest.mark.parametrize("target,message", [
+    ("uav[1].altitude", "'uav[1].altitude' is not a known quantity"),
+    ("pair.sideways", "'pair.sideways' is not a known quantity"),
+    ("zone.radius", "'zone.radius' is not a known quantity"),   # which zone?
+    ("uav[7].speed", "UAV index 7 out of range"),
+    ("vehicle.mu", "no braking law"),                           # ideal vehicles have none
+])
+def test_bad_targets_fail_when_the_study_is_made(target, message):
+    with pytest.raises(InvalidInputError) as exc:
+        Study(BASE, (Parameter("p", target, 0.5, 1.0),))
+    assert message in str(exc.value)
+
+
+def test_a_bound_the_library_refuses_fails_when_the_study_is_made():
+    base = Encounter.from_pair(FIG7, Vehicle.ideal(max_speed=20.0))
+    with pytest.raises(InvalidInputError) as exc:
+        Study(base, (Parameter("v2", "uav[1].speed", 5.0, 40.0 * KNOT),))
+    assert f"parameter 'v2' (uav[1].speed = {40.0 * KNOT!r})" in str(exc.value) and "outside the range" in str(exc.value)
+
+
+def test_invalid_combination_is_recorded_with_its_reason(tmp_path):
+    """Each bound alone is valid, the combination is not (the library refuses it): a row says so."""
+    base = Encounter.from_pair(FIG7, Vehicle.ideal(max_speed=12.0))
+    study = Study(base, (Parameter("v2", "uav[1].speed", 10.0, 12.0), Parameter("vmax", "vehicle.max_speed", 10.5, 20.0)),
+                  sampler="grid", levels=2)
+    run_study(study, tmp_path)
+    rows = load_results(tmp_path)
+    bad = rows[rows.status == "invalid_input"]
+    assert len(bad) == 1 and (bad.v2.iloc[0], bad.vmax.iloc[0]) == (12.0, 10.5)
+    assert "vmax" in bad.reason.iloc[0] and "10.5" in bad.reason.iloc[0] and np.isnan(bad.objective.iloc[0])
+
+
+# ----------------------------------------------------------------- running
+
+
+def test_results_agree_with_solves_of_hand_built_encounters(tmp_path):
+    """Each row: the solve of the encounter built by hand from its inputs; the manoeuvre keeps d_min by
+    the test suite's own closest-approach formula."""
+    study = _study(sampler="lhs", samples=6, seed=2, chunk_size=4)
+    run = run_study(study, tmp_path)
+    assert (run.samples, run.chunks, run.solved, run.resumed) == (6, 2, 6, 0)
+    rows = load_results(tmp_path)
+    assert list(rows["sample"]) == list(range(6)) and sorted(p.name for p in tmp_path.glob("chunk-*")) == \
+        ["chunk-000000.parquet", "chunk-000001.parquet"]
+    for row in rows.itertuples():
+        pair = dataclasses.replace(FIG7, d_min=row.d_min, speed2=row.speed2)
+        res = solve(Encounter.from_pair(pair, Vehicle.ideal()))
+        assert row.status == res.status.value == Status.OPTIMAL.value
+        assert row.objective == res.objective
+        k1 = FIG7.course1_deg + rows.loc[row.Index, "UAV1.course_change_deg"]
+        k2 = FIG7.course2_deg + rows.loc[row.Index, "UAV2.course_change_deg"]
+        d = d_min_of(FIG7.bearing_deg, FIG7.distance, k1, rows.loc[row.Index, "UAV1.speed"], k2,
+                     rows.loc[row.Index, "UAV2.speed"])
+        assert d >= row.d_min * (1 - SEPARATION_RTOL) and d == pytest.approx(row.min_separation, rel=1e-9)
+
+
+SOLVE_SAMPLE = study_run._solve_sample
+
+
+def _counting(monkeypatch, crash_after=None):
+    """Record which samples get solved; optionally crash the run (like a killed process) after some."""
+    solved = []
+    real = SOLVE_SAMPLE
+
+    def counted(study, index, values):
+        if crash_after is not None and len(solved) == crash_after:
+            raise KeyboardInterrupt("simulated crash")
+        solved.append(index)
+        return real(study, index, values)
+
+    monkeypatch.setattr(study_run, "_solve_sample", counted)
+    return solved
+
+
+def test_resume_after_a_crash_solves_each_remaining_sample_once(tmp_path, monkeypatch):
+    study = _study(sampler="lhs", samples=16, seed=5, chunk_size=4)
+    first = _counting(monkeypatch, crash_after=9)   # chunks 0 and 1 written, chunk 2 cut short
+    with pytest.raises(KeyboardInterrupt):
+        run_study(study, tmp_path / "crashed")
+    assert first == list(range(9)) and len(list((tmp_path / "crashed").glob("chunk-*.parquet"))) == 2
+    again = _counting(monkeypatch)
+    run = run_study(study, tmp_path / "crashed")
+    assert again == list(range(8, 16)) and (run.solved, run.resumed) == (8, 8)  # nothing of chunks 0-1 re-solved
+    nothing = _counting(monkeypatch)
+    assert run_study(study, tmp_path / "crashed").solved == 0 and nothing == []
+    run_study(study, tmp_path / "whole")
+    _same_results(load_results(tmp_path / "crashed"), load_results(tmp_path / "whole"))
+
+
+def test_a_different_study_is_not_mixed_into_old_results(tmp_path):
+    run_study(_study(sampler="lhs", samples=2, seed=1), tmp_path)
+    with pytest.raises(InvalidInputError, match="fingerprint"):
+        run_study(_study(sampler="lhs", samples=2, seed=2), tmp_path)
+    with pytest.raises(InvalidInputError, match="chunk_size"):
+        run_study(_study(sampler="lhs", samples=2, seed=1), tmp_path, chunk_size=1)
+
+
+def test_csv_chunks_read_back_as_parquet_ones(tmp_path):
+    study = _study(sampler="lhs", samples=3, seed=4)
+    run_study(study, tmp_path / "p")
+    run_study(study, tmp_path / "c", fmt="csv")
+    a, b = load_results(tmp_path / "p"), load_results(tmp_path / "c")
+    numbers = [c for c in a.columns if a[c].dtype.kind == "f" and c not in TIMING]
+    pd.testing.assert_frame_equal(a[numbers], b[numbers], check_exact=True)
+
+
+def test_serial_process_pool_and_dask_give_the_same_results_and_build_once_per_worker(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    study = _study(sampler="saltelli", samples=4, seed=9, chunk_size=2)  # 16 samples in 8 chunks
+    run_study(study, tmp_path / "serial")
+    assert run_study(study, tmp_path / "pool", workers=2).engine == "processes"
+    with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        assert run_study(study, tmp_path / "dask", client=client).engine == "dask"
+    serial = load_results(tmp_path / "serial")
+    for name in ("pool", "dask"):
+        rows = load_results(tmp_path / name)
+        _same_results(serial, rows)
+        builds = rows.groupby("pid")["nlp_built"].sum()
+        # each worker process compiled the NLP once, for its first sample, whatever number of chunks it ran
+        assert 1 <= len(builds) <= 2 and (builds == 1).all(), (name, builds.to_dict())
+        assert rows.groupby("pid").size().sum() == 16
+
+
+# ----------------------------------------------------------------- indices
+
+
+def test_sobol_indices_of_a_study_whose_output_depends_on_one_input(tmp_path):
+    study = Study(BASE, (D_MIN, IRRELEVANT), sampler="saltelli", samples=64, seed=1, method="sqpmethod")
+    run_study(study, tmp_path)
+    rows = load_results(tmp_path)
+    assert (rows.status == "optimal").all()
+    s = sobol_indices(study, rows, ["objective", "max_course_change_deg"])
+    for output in ("objective", "max_course_change_deg"):
+        assert s.loc[(output, "d_min"), "S1"] == pytest.approx(1.0, abs=0.1)
+        assert s.loc[(output, "d_min"), "ST"] == pytest.approx(1.0, abs=0.1)
+        assert s.loc[(output, "vmax"), "S1"] == 0.0 and s.loc[(output, "vmax"), "ST"] == 0.0
+    assert np.isnan(sobol_indices(study, rows, "time_loss").to_numpy()).all()  # constant: nothing to apportion
+    fig = plot_indices(s, tmp_path / "sobol.png")
+    assert len(fig.axes) == 2 and (tmp_path / "sobol.png").stat().st_size > 0
+    fig = plot_scatter(study, rows, "objective", tmp_path / "scatter.png")
+    assert len(fig.axes) == 2 and (tmp_path / "scatter.png").stat().st_size > 0
+
+
+def _synthetic(study: Study, f):
+    """A results table of a study whose output is a known function of its parameter values."""
+    x = study.sample_values()
+    return pd.DataFrame({"sample": np.arange(len(x)), "status": "optimal", "y": f(*x.T)})
+
+
+def test_sobol_indices_of_the_ishigami_function():
+    """S1 and ST of Ishigami (a = 7, b = 0.1, inputs uniform on [-π, π]) in closed form."""
+    a, b = 7.0, 0.1
+    v1 = 0.5 * (1 + b * math.pi ** 4 / 5) ** 2
+    v2, v13 = a ** 2 / 8, b ** 2 * math.pi ** 8 * (1 / 18 - 1 / 50)
+    var = v1 + v2 + v13
+    params = tuple(Parameter(f"x{i}", t, -math.pi, math.pi) for i, t in enumerate(("uav[0].x", "uav[0].y", "uav[1].x")))
+    study = Study(BASE, params, sampler="saltelli", samples=4096, seed=2)
+    s = sobol_indices(study, _synthetic(study, lambda x1, x2, x3: np.sin(x1) + a * np.sin(x2) ** 2
+                                        + b * x3 ** 4 * np.sin(x1)), "y")
+    np.testing.assert_allclose(s["S1"], [v1 / var, v2 / var, 0.0], atol=0.03)
+    np.testing.assert_allclose(s["ST"], [(v1 + v13) / var, v2 / var, v13 / var], atol=0.03)
+
+
+def test_morris_indices_of_a_linear_function():
+    params = (Parameter("x", "uav[0].x", -10.0, 30.0), Parameter("z", "uav[0].y", 0.0, 5.0))
+    study = Study(BASE, params, sampler="morris", samples=20, seed=3)
+    m = morris_indices(study, _synthetic(study, lambda x, z: 2.0 * x + 0.0 * z), "y")
+    assert m.loc[("y", "x"), "mu_star"] == pytest.approx(2.0 * 40.0) and m.loc[("y", "x"), "sigma"] == pytest.approx(0.0, abs=1e-9)
+    assert m.loc[("y", "z"), "mu_star"] == 0.0
+
+
+def test_indices_need_the_matching_sampler_and_every_sample():
+    study = Study(BASE, (D_MIN,), sampler="lhs", samples=4)
+    with pytest.raises(InvalidInputError, match="saltelli"):
+        sobol_indices(study, _synthetic(study, lambda x: x), "y")
+    salt = Study(BASE, (D_MIN,), sampler="saltelli", samples=4)
+    rows = _synthetic(salt, lambda x: x)
+    with pytest.raises(InvalidInputError, match="every sample: have 11 of 12"):
+        sobol_indices(salt, rows.iloc[:-1], "y")
+    rows.loc[3, "y"] = np.nan
+    with pytest.raises(InvalidInputError, match="not finite in 1 samples"):
+        sobol_indices(salt, rows, "y")
+
+
+# ----------------------------------------------------------------- study files
+
+STUDY_FILE = """
+[study]
+encounter = "enc.toml"
+sampler = "saltelli"
+samples = 4
+seed = 1
+outputs = ["objective"]
+chunk_size = 8
+
+[[parameter]]
+name = "d_min"
+target = "d_min"
+low = { value = 0.8, unit = "NM" }
+high = { value = 1.2, unit = "NM" }
+
+[[parameter]]
+name = "speed2"
+target = "uav[1].speed"
+low = { value = 16, unit = "kn" }
+high = 12.3
+"""
+
+ENCOUNTER_FILE = """
+[encounter]
+d_min = { value = 1, unit = "NM" }
+[[uav]]
+name = "UAV1"
+x = 0
+y = 0
+course_deg = 45
+speed = { value = 15, unit = "kn" }
+[[uav]]
+name = "UAV2"
+bearing_deg = 90
+distance = { value = 3, unit = "NM" }
+course_deg = 315
+speed = { value = 20, unit = "kn" }
+"""
+
+
+def _files(tmp_path, text=STUDY_FILE):
+    (tmp_path / "enc.toml").write_text(ENCOUNTER_FILE)
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    return path
+
+
+def test_study_file_is_read_with_units(tmp_path):
+    study = load_study(_files(tmp_path))
+    assert study.name == "s" and study.sampler is Sampler.SALTELLI and study.size == 16 and study.chunk_size == 8
+    assert study.parameters[0].low == pytest.approx(0.8 * NMI) and study.parameters[1].low == pytest.approx(16 * KNOT)
+    assert study.parameters[1].high == 12.3 and study.encounter.pair().distance == pytest.approx(3 * NMI)
+
+
+def test_study_main_runs_and_resumes(tmp_path, capsys):
+    path = _files(tmp_path)
+    assert study_main(path, tmp_path / "out") == 0
+    out = capsys.readouterr().out
+    assert "16 samples (saltelli, 2 parameters, ipopt) in 2 chunks; 16 solved now" in out and "Sobol indices" in out
+    assert (tmp_path / "out" / "sobol.png").exists() and (tmp_path / "out" / "scatter_objective.png").exists()
+    assert study_main(path, tmp_path / "out") == 0
+    assert "0 solved now, 16 resumed" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("old,new,field,value", [
+    ('sampler = "saltelli"', 'sampler = "sobolish"', "study.sampler", "'sobolish'"),
+    ("samples = 4", "samples = -3", "study.samples", "-3"),
+    ("samples = 4", "samples = 5", "study", "5"),  # Saltelli needs a power of 2
+    ("chunk_size = 8", "chunk_size = 8\nworkers = 2", "study", "workers"),
+    ('encounter = "enc.toml"', 'encounter = "missing.toml"', "missing.toml", "cannot read"),
+    ('encounter = "enc.toml"', "encounter = 3", "study.encounter", "3"),
+    ('target = "d_min"', 'target = "uav[1].fuel"', "parameter[0].target", "uav[1].fuel"),
+    ('unit = "kn" }', 'unit = "NM" }', "parameter[1].low.unit", "'NM'"),  # a length for a speed
+    ("high = 12.3", "high = 5.0", "parameter[1]", "5.0"),                  # below low
+    ("high = 12.3", 'high = "fast"', "parameter[1].high", "'fast'"),
+    ("[[parameter]]", "[[parameters]]", "(top level)", "parameters"),
+    ("seed = 1", "seed = = 1", "malformed TOML", "line"),
+])
+def test_malformed_study_file_names_file_field_and_value(tmp_path, old, new, field, value):
+    assert old in STUDY_FILE
+    path = _files(tmp_path, STUDY_FILE.replace(old, new, 1))
+    with pytest.raises(InvalidInputError) as exc:
+        load_study(path)
+    message = str(exc.value)
+    assert str(tmp_path) in message and field in message and value in message, message
+
+
+def test_study_main_reports_a_bad_file_with_exit_code_2(tmp_path, capsys):
+    path = _files(tmp_path, STUDY_FILE.replace("samples = 4", "samples = -3"))
+    assert study_main(path, tmp_path / "out") == 2
+    err = capsys.readouterr().err
+    assert "study.samples" in err and "-3" in err and str(path) in err
+
+
+# ----------------------------------------------------------------- plumbing
+
+
+def test_weights_travel_to_workers():
+    w = Weights(course=2.0, responsibility={"UAV1": 3.0})
+    assert pickle.loads(pickle.dumps(w)) == w
+    study = _study(weights=w)
+    assert pickle.loads(pickle.dumps(study)) == study
+
+
+def test_a_missing_optional_dependency_says_what_to_install():
+    from deconflict_opt.study._optional import require
+
+    with pytest.raises(ImportError, match=r"pip install 'deconflict_opt\[study\]'"):
+        require("no_such_module_of_the_study_extra")
