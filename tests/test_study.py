@@ -353,7 +353,7 @@ def test_study_main_runs_and_resumes(tmp_path, capsys):
     ("samples = 4", "samples = -3", "study.samples", "-3"),
     ("samples = 4", "samples = 5", "study", "5"),  # Saltelli needs a power of 2
     ("chunk_size = 8", "chunk_size = 8\nworkers = 2", "study", "workers"),
-    ('encounter = "enc.toml"', 'encounter = "missing.toml"', "missing.toml", "cannot read"),
+    ('encounter = "enc.toml"', 'encounter = "missing.toml"', "study.encounter", "'missing.toml'"),
     ('encounter = "enc.toml"', "encounter = 3", "study.encounter", "3"),
     ('target = "d_min"', 'target = "uav[1].fuel"', "parameter[0].target", "uav[1].fuel"),
     ('unit = "kn" }', 'unit = "NM" }', "parameter[1].low.unit", "'NM'"),  # a length for a speed

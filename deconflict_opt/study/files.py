@@ -63,7 +63,10 @@ def load_study(path) -> Study:
     head = f.table("study", data["study"], _STUDY_KEYS, ("encounter",))
     if not isinstance(head["encounter"], str):
         raise f.error("study.encounter", f"must be the path of an encounter file, got {head['encounter']!r}")
-    scenario = load_scenario(path.parent / head["encounter"])
+    encounter_file = path.parent / head["encounter"]
+    if not encounter_file.is_file():
+        raise f.error("study.encounter", f"no encounter file {head['encounter']!r} (looked for {encounter_file})")
+    scenario = load_scenario(encounter_file)
     params = [_parameter(f, f"parameter[{i}]", entry)
               for i, entry in enumerate(f.tables("parameter", data["parameter"], _PARAMETER_KEYS, ("name", "target")))]
     options = {k: head[k] for k in _STUDY_KEYS - {"encounter", "outputs"} if k in head}
