@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 
 from .encounter import Encounter, Pair
-from .errors import DeconflictError
+from .errors import DeconflictError, InvalidInputError
 from .units import KNOT, NMI
 
 EXAMPLES = {
@@ -133,19 +133,21 @@ def _analytic(scenario, as_json: bool) -> tuple[str, int]:
     of that manoeuvre against every other UAV (instantaneous manoeuvres)."""
     from .analytic import nearest_safe_courses
     from .analytic.third import check_joint_manoeuvre
+    from .status import Status
 
     enc = scenario.encounter
     a, b = _worst_pair(enc)
     pair = enc.pair(a, b)
     best = nearest_safe_courses(pair)
     names = (enc.uavs[a].name, enc.uavs[b].name)
-    courses = {names[0]: best.course1_deg, names[1]: best.course2_deg} if best.status.value == "optimal" else {}
+    courses = {names[0]: best.course1_deg, names[1]: best.course2_deg} if best.status is Status.OPTIMAL else {}
     joint = check_joint_manoeuvre(enc, courses)
     after = joint.after
     seps = [{"first": after.names[i], "second": after.names[j], "distance": float(after.distance[i, j]),
              "time": float(after.time[i, j])} for i in range(len(enc.uavs)) for j in range(i + 1, len(enc.uavs))]
     ok = best.status.solved and joint.acceptable
     if as_json:
+        # objective: the distance of the nearest safe courses from the programme in the (K1, K2) plane, degrees
         out = {"status": best.status.value, "reason": best.reason, "objective": best.cost, "method": "analytic",
                "pair": list(names), "acceptable": joint.acceptable,
                "manoeuvres": [{"uav": u.name, "course_deg": courses.get(u.name, u.course_deg), "speed": u.speed}
@@ -200,6 +202,8 @@ def _cmd_areas(args) -> int:
 
     enc = load_scenario(args.file).encounter
     a, b = (enc.index(n) for n in args.pair) if args.pair else _worst_pair(enc)
+    if a == b:
+        raise InvalidInputError(f"--pair needs two different UAVs, got {args.pair!r}")
     names = (enc.uavs[a].name, enc.uavs[b].name)
     args.plot.parent.mkdir(parents=True, exist_ok=True)
     areas_figure(enc.pair(a, b), names=names).savefig(args.plot, dpi=100)

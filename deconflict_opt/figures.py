@@ -28,6 +28,7 @@ from matplotlib.patches import Circle
 
 from .encounter import Encounter, Pair
 from .errors import InvalidTypeError
+from .status import Status
 from .units import KNOT, NMI
 from .vehicle import Braking
 
@@ -96,7 +97,7 @@ def figure7(pair: Pair, paper_courses_deg: tuple[float, float] | None = PAPER_FI
     fig, (ax,) = _figure(width=6.5, height=6.0)
     draw_dangerous_courses(ax, pair, "dangerous courses and the nearest safe point")
     best = nearest_safe_courses(pair)
-    if best.status.value == "optimal":
+    if best.status is Status.OPTIMAL:
         _point(ax, best.course1_deg, best.course2_deg,
                f"nearest safe ({best.course1_deg:.2f}°, {best.course2_deg:.2f}°)", "*", "tab:green")
     if paper_courses_deg is not None:
@@ -118,7 +119,7 @@ def draw_dangerous_speeds(ax, pair: Pair) -> None:
             ax.plot(v / KNOT, v / k / KNOT, "k-" if side == 1 else "k--", lw=0.8, label=f"V1 = {k:.3f} V2")
     _point(ax, pair.speed1 / KNOT, pair.speed2 / KNOT, "initial", "o", "k")
     best = nearest_safe_speeds(pair)
-    if best.status.value == "optimal":
+    if best.status is Status.OPTIMAL:
         _point(ax, best.speed1 / KNOT, best.speed2 / KNOT,
                f"nearest safe ({best.speed1 / KNOT:.2f}, {best.speed2 / KNOT:.2f} kn)", "*", "tab:green")
     ax.set(xlim=(0, top / KNOT), ylim=(0, top / KNOT), xlabel="V1 (kn)", ylabel="V2 (kn)",
@@ -143,7 +144,7 @@ def draw_omega_kv(ax, pair: Pair, speed_per_degree: float) -> None:
         ax.plot(c.x, c.y / KNOT, "k-" if c.side == 1 else "k--", lw=0.8)
     _point(ax, pair.course1_deg, pair.speed2 / KNOT, "initial", "o", "k")
     best = nearest_safe_course_speed(pair, speed_per_degree)
-    if best.status.value == "optimal":
+    if best.status is Status.OPTIMAL:
         _point(ax, best.course1_deg, best.speed2 / KNOT,
                f"nearest safe ({best.course1_deg:.2f}°, {best.speed2 / KNOT:.2f} kn)", "*", "tab:green")
     ax.set(xlim=(0, 360), ylim=(0, top / KNOT), xlabel="K1 (deg)", ylabel="V2 (kn)", xticks=range(0, 361, 60),

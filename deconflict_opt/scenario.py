@@ -189,7 +189,8 @@ def parse_scenario(text: str, where: str = "<string>", default_name: str = "enco
         uav = _uav(f, f"uav[{i}]", entry, uavs, default_vehicle)
         uavs.append(uav)
         if "responsibility" in entry:
-            responsibility[uav.name] = f.number(f"uav[{i}].responsibility", entry["responsibility"])
+            responsibility[uav.name] = f.build(f"uav[{i}].responsibility", _checks.positive, "responsibility",
+                                               entry["responsibility"])
     hazards: list[CourseSector | KeepOutZone] = []
     for i, s in enumerate(f.tables("sector", data.get("sector", []), _SECTOR, tuple(_SECTOR))):
         hazards.append(f.build(f"sector[{i}]", CourseSector, s["uav"], s["from_deg"], s["to_deg"]))

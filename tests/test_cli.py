@@ -159,3 +159,9 @@ def test_study_is_passed_to_study_main(monkeypatch, tmp_path):
     monkeypatch.setitem(sys.modules, "deconflict_opt.study", fake)
     assert main(["study", "s.toml", "--out", str(tmp_path), "--workers", "3"]) == 0
     assert calls == [(Path("s.toml"), tmp_path, 3, None)]
+
+
+def test_areas_pair_must_be_two_uavs(tmp_path, capsys):
+    assert main(["areas", str(EXAMPLES_DIR / "fig7.toml"), "--plot", str(tmp_path / "a.png"),
+                 "--pair", "UAV1", "UAV1"]) == 2
+    assert "two different UAVs" in capsys.readouterr().err

@@ -150,6 +150,7 @@ def _edit(old: str, new: str) -> str:
     (_edit('max_speed = { value = 12, unit = "m/s", source = "test" }', 'max_speed = { value = 12, unit = "m/s" }'),
      "uav[2].vehicle", "max_speed"),
     (_edit("[[zone]]", "[[zones]]"), "(top level)", "zones"),
+    (_edit("responsibility = 2.0", "responsibility = -2.0"), "uav[0].responsibility", "-2.0"),
     ("[encounter\n", "malformed TOML", ""),
 ])
 def test_errors_name_the_file_the_field_and_the_value(text, field, value):
