@@ -17,9 +17,11 @@ _EXPORTS = {
     "solve": "optimiser", "Method": "optimiser", "Weights": "options", "Limits": "options",
     "Resolution": "resolution", "Manoeuvre": "resolution",
     "NMI": "units", "KNOT": "units",
+    "Scenario": "scenario", "load_encounter": "scenario", "load_scenario": "scenario",
     "DeconflictError": "errors", "InvalidInputError": "errors", "InvalidTypeError": "errors",
     "ModelFileError": "errors",
     "analytic": None, "braking": None, "angles": None, "units": None, "dynamics": None, "simulation": None,
+    "figures": None, "scenario": None,
 }
 
 __all__ = sorted(_EXPORTS)

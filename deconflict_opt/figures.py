@@ -128,6 +128,7 @@ def draw_dangerous_speeds(ax, pair: Pair) -> None:
 
 
 def dangerous_speeds_figure(pair: Pair) -> Figure:
+    """The dangerous speeds of a pair at its courses, with the nearest safe speeds (Fig. 8)."""
     fig, (ax,) = _figure(width=6.0, height=5.5)
     draw_dangerous_speeds(ax, _pair(pair))
     return fig
@@ -153,6 +154,7 @@ def draw_omega_kv(ax, pair: Pair, speed_per_degree: float) -> None:
 
 
 def omega_kv_figure(pair: Pair, speed_per_degree: float = 0.1 * KNOT) -> Figure:
+    """``Ω_KV`` of a pair and its nearest safe point under the metric ``speed_per_degree`` (m/s per degree)."""
     fig, (ax,) = _figure(width=6.5, height=5.0)
     draw_omega_kv(ax, _pair(pair), speed_per_degree)
     return fig
@@ -304,12 +306,14 @@ def draw_separations(ax, res, t: np.ndarray | None = None) -> None:
 
 
 def trajectories_figure(res) -> Figure:
+    """The tracks of a :class:`~deconflict_opt.resolution.Resolution`, with the separation circles."""
     fig, (ax,) = _figure(width=6.5, height=5.5)
     draw_trajectories(ax, res)
     return fig
 
 
 def separation_figure(res) -> Figure:
+    """The separation of every pair of a resolution against time."""
     fig, (ax,) = _figure(width=6.5, height=4.5)
     draw_separations(ax, res)
     return fig
