@@ -87,8 +87,10 @@ def _solve_report(scenario, res, check) -> str:
         f = flown.get((s.first, s.second))
         lines.append(f"{s.first + '-' + s.second:<16}{s.distance / NMI:>17.6f}{s.time:>9.1f}"
                      f"{(f.distance / NMI if f else math.nan):>16.6f}{enc.d_min / NMI:>9.3f} mi")
-    for z in res.zone_clearances:
-        lines.append(f"{z.first + '-' + z.second:<16}{z.distance / NMI:>17.6f}{z.time:>9.1f}   (zone centre)")
+    radius = {z.name: z.radius for z in enc.zones}
+    for z in res.zone_clearances:  # distance to the zone's centre against its radius
+        lines.append(f"{z.first + '-' + z.second:<16}{z.distance / NMI:>17.6f}{z.time:>9.1f}{'(zone centre)':>16}"
+                     f"{radius[z.second] / NMI:>9.3f} mi")
     lines += ["", f"status {res.status.value}" + (f": {res.reason}" if res.reason else ""),
               f"objective {res.objective:.6g}   method {res.stats.method}, {res.stats.starts} starts, "
               f"solve {res.stats.solve_time:.3f} s (+ build {res.stats.build_time:.3f} s)",
@@ -97,23 +99,34 @@ def _solve_report(scenario, res, check) -> str:
     return "\n".join(lines)
 
 
+def _json(data) -> str:
+    """JSON text with every non-finite number (an unlimited return time, no objective) as null."""
+    def clean(x):
+        if isinstance(x, float):
+            return x if math.isfinite(x) else None
+        if isinstance(x, dict):
+            return {k: clean(v) for k, v in x.items()}
+        return [clean(v) for v in x] if isinstance(x, (list, tuple)) else x
+
+    return json.dumps(clean(data), indent=2, allow_nan=False)
+
+
 def _solve_json(res, check) -> dict:
     """The machine-readable result of ``solve`` (SI units, degrees for courses)."""
-    def finite(x: float):
-        return x if math.isfinite(x) else None  # JSON has no inf
-
     flown = {(s.first, s.second): s for s in check.separations}
     return {
-        "status": res.status.value, "reason": res.reason, "objective": finite(res.objective),
+        "status": res.status.value, "reason": res.reason, "objective": res.objective,
         "method": res.stats.method, "verified": check.ok, "d_min": res.encounter.d_min,
         "manoeuvres": [{"uav": m.uav, "course_deg": m.course_deg, "course_change_deg": m.course_change_deg,
                         "speed": m.speed, "turn_onset": m.turn_onset, "brake_onset": m.brake_onset,
-                        "braking": m.braking, "return_time": finite(m.return_time),
+                        "braking": m.braking, "return_time": m.return_time,
                         "time_loss": res.time_loss.get(m.uav, 0.0), "offset": res.offset.get(m.uav, 0.0)}
                        for m in res.manoeuvres],
         "separations": [{"first": s.first, "second": s.second, "distance": s.distance, "time": s.time,
                          "flown": flown[(s.first, s.second)].distance if (s.first, s.second) in flown else None}
                         for s in res.separations],
+        "zones": [{"uav": z.first, "zone": z.second, "distance": z.distance, "time": z.time}
+                  for z in res.zone_clearances],
     }
 
 
@@ -152,7 +165,7 @@ def _analytic(scenario, as_json: bool) -> tuple[str, int]:
                "pair": list(names), "acceptable": joint.acceptable,
                "manoeuvres": [{"uav": u.name, "course_deg": courses.get(u.name, u.course_deg), "speed": u.speed}
                               for u in enc.uavs], "separations": seps}
-        return json.dumps(out, indent=2), 0 if ok else 1
+        return _json(out), 0 if ok else 1
     lines = [f"analytic method on the most dangerous pair {names[0]}-{names[1]} (instantaneous manoeuvres)",
              describe(pair), "", "joint check of the course manoeuvre against every UAV:"]
     lines += [f"  {s['first']}-{s['second']}: D_min {s['distance'] / NMI:.3f} mi at {s['time']:.1f} s" for s in seps]
@@ -189,7 +202,7 @@ def _cmd_solve(args) -> int:
         return code
     res = solve(scenario.encounter, method=args.method, weights=scenario.weights, limits=scenario.limits)
     check = res.verify()
-    print(json.dumps(_solve_json(res, check), indent=2) if args.json else _solve_report(scenario, res, check))
+    print(_json(_solve_json(res, check)) if args.json else _solve_report(scenario, res, check))
     if args.plot is not None:
         for path in _plot_solve(res, args.plot, scenario.name):
             print(f"wrote {path}", file=sys.stderr if args.json else sys.stdout)

@@ -165,3 +165,16 @@ def test_areas_pair_must_be_two_uavs(tmp_path, capsys):
     assert main(["areas", str(EXAMPLES_DIR / "fig7.toml"), "--plot", str(tmp_path / "a.png"),
                  "--pair", "UAV1", "UAV1"]) == 2
     assert "two different UAVs" in capsys.readouterr().err
+
+
+def test_json_of_an_infeasible_encounter_with_a_zone(tmp_path, capsys):
+    import json
+
+    from test_scenario import FULL  # B may not manoeuvre and flies into the zone
+
+    (tmp_path / "full.toml").write_text(FULL)
+    assert main(["solve", str(tmp_path / "full.toml"), "--json"]) == 1
+    out = json.loads(capsys.readouterr().out)  # valid JSON: no Infinity / NaN
+    assert out["status"] == "infeasible" and not out["verified"]
+    assert [(z["uav"], z["zone"]) for z in out["zones"]] == [("A", "tower"), ("B", "tower"), ("C", "tower")]
+    assert all(m["return_time"] is None for m in out["manoeuvres"])  # instantaneous: held for ever
