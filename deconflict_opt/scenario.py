@@ -222,9 +222,10 @@ def _vehicle(f: _File, path: str, value: object) -> Vehicle:
                                 f"or a table {{ name, parameters }}")
         return Vehicle.load(value)
     table = f.table(path, value, {"name", "description", "parameters"}, ("name", "parameters"))
-    params = f.table(f"{path}.parameters", table["parameters"], set(table["parameters"]) if
-                     isinstance(table["parameters"], dict) else set())
-    return f.build(path, vehicle_from_tables, f"{f.where}: {path}", table, params)
+    if not isinstance(table["parameters"], dict):
+        raise f.error(f"{path}.parameters", f"must be a table, got {table['parameters']!r}")
+    # vehicle_from_tables checks the parameters as in a model file, its messages already prefixed
+    return vehicle_from_tables(f"{f.where}: {path}", table, table["parameters"])
 
 
 def _position(f: _File, path: str, entry: dict, earlier: list[UAV]) -> tuple[float, float]:

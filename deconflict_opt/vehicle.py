@@ -181,7 +181,7 @@ def vehicle_from_tables(where: str, header: dict, params: dict) -> Vehicle:
     try:
         braking = Braking(*(values[k] for k in braking_keys)) if present else None
         return Vehicle(
-            name=_checks.text(f"{where}: vehicle.name", header.get("name")),
+            name=_checks.text("vehicle.name", header.get("name")),
             min_speed=values["min_speed"], max_speed=values["max_speed"],
             max_turn_rate_deg_s=values["max_turn_rate"], turn_lag=values["turn_lag"],
             braking=braking, max_accel=values["max_accel"],

@@ -150,6 +150,8 @@ def _edit(old: str, new: str) -> str:
     (_edit('max_speed = { value = 12, unit = "m/s", source = "test" }', 'max_speed = { value = 12, unit = "m/s" }'),
      "uav[2].vehicle", "max_speed"),
     (_edit("[[zone]]", "[[zones]]"), "(top level)", "zones"),
+    (_edit('name = "mine"', "name = 3"), "uav[2].vehicle: vehicle.name", "3"),
+    (_edit("turn_lag = { value = 0.5,", "turn_lag = { value = -0.5,"), "uav[2].vehicle", "-0.5"),
     (_edit("responsibility = 2.0", "responsibility = -2.0"), "uav[0].responsibility", "-2.0"),
     ("[encounter\n", "malformed TOML", ""),
 ])
@@ -158,6 +160,7 @@ def test_errors_name_the_file_the_field_and_the_value(text, field, value):
         parse_scenario(text, "bad.toml")
     message = str(exc.value)
     assert message.startswith("bad.toml: ") and field in message and value in message, message
+    assert message.count("bad.toml") == 1, message
 
 
 def test_missing_file_names_it(tmp_path):
