@@ -22,6 +22,7 @@ bench: $(STAMP)  ## the benchmarks; figures go to benchmarks/results/
 	$(PY) -m benchmarks.analytic
 	$(PY) -m benchmarks.optimiser
 	$(PY) -m benchmarks.dynamic
+	$(PY) -m benchmarks.study
 
 validate: $(STAMP)  ## the validation campaigns: the paper's table, the circle problem, the dynamic model
 	$(PY) -m validation.paper

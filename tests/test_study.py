@@ -127,6 +127,10 @@ def test_invalid_combination_is_recorded_with_its_reason(tmp_path):
     bad = rows[rows.status == "invalid_input"]
     assert len(bad) == 1 and (bad.v2.iloc[0], bad.vmax.iloc[0]) == (12.0, 10.5)
     assert "vmax" in bad.reason.iloc[0] and "10.5" in bad.reason.iloc[0] and np.isnan(bad.objective.iloc[0])
+    only_bad = Study(base, (Parameter("v2", "uav[1].speed", 11.0, 12.0), Parameter("vmax", "vehicle.max_speed", 10.5, 11.5)),
+                     sampler="grid", levels=2)
+    run_study(only_bad, tmp_path / "bad", chunk_size=1)  # a chunk of refused samples has the same columns
+    assert list(load_results(tmp_path / "bad").columns) == list(rows.columns)
 
 
 # ----------------------------------------------------------------- running
@@ -346,6 +350,21 @@ def test_study_main_runs_and_resumes(tmp_path, capsys):
     assert (tmp_path / "out" / "sobol.png").exists() and (tmp_path / "out" / "scatter_objective.png").exists()
     assert study_main(path, tmp_path / "out") == 0
     assert "0 solved now, 16 resumed" in capsys.readouterr().out
+
+
+def test_study_file_with_the_encounter_inline_reads_as_with_a_file(tmp_path):
+    inline = tmp_path / "inline.toml"
+    inline.write_text(STUDY_FILE.replace('encounter = "enc.toml"\n', "") + ENCOUNTER_FILE)
+    assert dataclasses.replace(load_study(inline), name="s") == load_study(_files(tmp_path))
+    inline.write_text(STUDY_FILE.replace('encounter = "enc.toml"\n', "") + ENCOUNTER_FILE.replace('"kn"', '"mph"', 1))
+    with pytest.raises(InvalidInputError, match=f"{inline}: uav\\[0\\].speed.unit: unknown unit 'mph'"):
+        load_study(inline)
+    inline.write_text(STUDY_FILE + ENCOUNTER_FILE)   # both: which one?
+    with pytest.raises(InvalidInputError, match="study.encounter: names a file but this file has encounter tables"):
+        load_study(inline)
+    inline.write_text(STUDY_FILE.replace('encounter = "enc.toml"\n', ""))
+    with pytest.raises(InvalidInputError, match="study.encounter: missing"):
+        load_study(inline)
 
 
 @pytest.mark.parametrize("old,new,field,value", [

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import sys
@@ -30,8 +31,10 @@ def load_study(path) -> Study:
 
         [study]
         name = "fig7-d_min"            # default: the file's stem
-        encounter = "fig7.toml"        # required: an encounter file (deconflict_opt.scenario),
-                                       # relative to this file; its weights and limits are the study's
+        encounter = "fig7.toml"        # an encounter file (deconflict_opt.scenario), relative to
+                                       # this file; its weights and limits are the study's. Or leave
+                                       # it out and write the encounter file's tables ([encounter],
+                                       # [[uav]], [[sector]], [[zone]], [weights], [limits]) here.
         sampler = "saltelli"           # grid | lhs | random | saltelli | morris (default lhs)
         samples = 64                   # n of the sampler (Sampler); saltelli: a power of 2
         levels = 5                     # grid points of a parameter without values
@@ -52,24 +55,19 @@ def load_study(path) -> Study:
     Every error is an :class:`~deconflict_opt.errors.InvalidInputError` naming the file, the field
     and the value.
     """
-    from ..scenario import _File, load_scenario
+    from ..scenario import _TOP, _File
 
     if not isinstance(path, (str, os.PathLike)):
         raise InvalidTypeError(f"study file path must be a str or path, got {path!r}")
     path = Path(path)
     f = _File(str(path))
     data = _read_toml(path)
-    f.table("(top level)", data, {"study", "parameter"}, ("study", "parameter"))
-    head = f.table("study", data["study"], _STUDY_KEYS, ("encounter",))
-    if not isinstance(head["encounter"], str):
-        raise f.error("study.encounter", f"must be the path of an encounter file, got {head['encounter']!r}")
-    encounter_file = path.parent / head["encounter"]
-    if not encounter_file.is_file():
-        raise f.error("study.encounter", f"no encounter file {head['encounter']!r} (looked for {encounter_file})")
-    scenario = load_scenario(encounter_file)
+    f.table("(top level)", data, {"study", "parameter"} | _TOP, ("study", "parameter"))
+    head = f.table("study", data["study"], _STUDY_KEYS)
+    scenario = _scenario(f, path, head, {k: v for k, v in data.items() if k in _TOP})
     params = [_parameter(f, f"parameter[{i}]", entry)
               for i, entry in enumerate(f.tables("parameter", data["parameter"], _PARAMETER_KEYS, ("name", "target")))]
-    options = {k: head[k] for k in _STUDY_KEYS - {"encounter", "outputs"} if k in head}
+    options = {k: head[k] for k in sorted(_STUDY_KEYS - {"encounter", "outputs"}) if k in head}
     if "outputs" in head:
         if not isinstance(head["outputs"], list):
             raise f.error("study.outputs", f"must be a list of result columns, got {head['outputs']!r}")
@@ -79,6 +77,58 @@ def load_study(path) -> Study:
         _check_option(f, key, value)
     return f.build("study", Study, scenario.encounter, tuple(params), weights=scenario.weights,
                    limits=scenario.limits, **options)
+
+
+def _scenario(f, path: Path, head: dict, inline: dict):
+    """The study's encounter: the file ``study.encounter`` names, or the encounter tables of the study file."""
+    from ..scenario import load_scenario, parse_scenario
+
+    for key, value in inline.items():
+        if not (isinstance(value, dict) or isinstance(value, list) and all(isinstance(v, dict) for v in value)):
+            raise f.error(key, f"must be a table or an array of tables, got {value!r}")
+    if "encounter" not in head:
+        if "encounter" not in inline:
+            raise f.error("study.encounter", "missing: name an encounter file, or write its tables ([encounter], "
+                                             "[[uav]], ...) in this file")
+        return parse_scenario(_toml_document(inline), f.where, default_name=path.stem)
+    if inline:
+        raise f.error("study.encounter", f"names a file but this file has encounter tables too ({sorted(inline)})")
+    if not isinstance(head["encounter"], str):
+        raise f.error("study.encounter", f"must be the path of an encounter file, got {head['encounter']!r}")
+    encounter_file = path.parent / head["encounter"]
+    if not encounter_file.is_file():
+        raise f.error("study.encounter", f"no encounter file {head['encounter']!r} (looked for {encounter_file})")
+    return load_scenario(encounter_file)
+
+
+def _toml_document(data: dict) -> str:
+    """TOML text of parsed TOML tables (what ``tomllib`` returns): the inline encounter goes through the
+    encounter files' own parser, so both forms are read, checked and reported alike."""
+    lines = []
+    for key, value in data.items():
+        tables = value if isinstance(value, list) else [value]
+        for table in tables:
+            lines.append(f"[[{key}]]" if isinstance(value, list) else f"[{key}]")
+            lines += [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in table.items()]
+    return "\n".join(lines) + "\n"
+
+
+def _toml_key(key: str) -> str:
+    return key if key and all(c.isalnum() or c in "_-" for c in key) and key.isascii() else json.dumps(key)
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items()) + " }"
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value)  # inf, nan, 1e+100: TOML spells them alike
+    if isinstance(value, str):
+        return json.dumps(value)  # JSON's escapes are TOML's basic-string escapes
+    raise InvalidTypeError(f"cannot carry {value!r} ({type(value).__name__}) into an encounter")
 
 
 def _read_toml(path: Path) -> dict:

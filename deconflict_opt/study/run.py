@@ -19,22 +19,27 @@ from ._optional import require
 from .spec import Study, count, sample_seed
 
 
+SUMMARY_OUTPUTS = ("objective", "min_separation", "clearance_ratio", "max_course_change_deg", "max_speed_change",
+                   "time_loss")
+"""Numeric outputs of every sample (NaN for one the library refused)."""
+UAV_OUTPUTS = ("course_change_deg", "speed", "speed_change", "turn_onset", "brake_onset", "braking", "time_loss")
+"""Per UAV: column ``<name>.<output>``."""
+
+
 def _outputs(study: Study, enc: Encounter, res, seconds: float) -> dict:
     """One result row's outputs from a Resolution."""
-    row = {"status": res.status.value, "reason": res.reason, "objective": float(res.objective)}
     pairs = [s.distance for s in res.separations]
-    ratios = [d / enc.d_min for d in pairs]
     radius = {z.name: z.radius for z in enc.zones}
-    ratios += [s.distance / radius[s.second] for s in res.zone_clearances]
+    ratios = [d / enc.d_min for d in pairs] + [s.distance / radius[s.second] for s in res.zone_clearances]
     speed_change = [m.speed - u.speed for m, u in zip(res.manoeuvres, enc.uavs)]
-    row.update(min_separation=min(pairs), clearance_ratio=min(ratios),
-               max_course_change_deg=max(abs(m.course_change_deg) for m in res.manoeuvres),
-               max_speed_change=max(abs(dv) for dv in speed_change), time_loss=float(sum(res.time_loss.values())))
+    row = {"status": res.status.value, "reason": res.reason, "objective": float(res.objective),
+           "min_separation": min(pairs), "clearance_ratio": min(ratios),
+           "max_course_change_deg": max(abs(m.course_change_deg) for m in res.manoeuvres),
+           "max_speed_change": max(abs(dv) for dv in speed_change), "time_loss": float(sum(res.time_loss.values()))}
     for m, dv in zip(res.manoeuvres, speed_change):
-        row.update({f"{m.uav}.course_change_deg": m.course_change_deg, f"{m.uav}.speed": m.speed,
-                    f"{m.uav}.speed_change": dv, f"{m.uav}.turn_onset": m.turn_onset,
-                    f"{m.uav}.brake_onset": m.brake_onset, f"{m.uav}.braking": m.braking,
-                    f"{m.uav}.time_loss": float(res.time_loss.get(m.uav, 0.0))})
+        values = (m.course_change_deg, m.speed, dv, m.turn_onset, m.brake_onset, m.braking,
+                  float(res.time_loss.get(m.uav, 0.0)))
+        row.update({f"{m.uav}.{k}": v for k, v in zip(UAV_OUTPUTS, values)})
     row.update(iterations=res.stats.iterations, starts=res.stats.starts, solve_time=seconds,
                build_time=res.stats.build_time, nlp_built=res.stats.build_time > 0.0)
     if study.verify:
@@ -44,14 +49,10 @@ def _outputs(study: Study, enc: Encounter, res, seconds: float) -> dict:
 
 
 def _invalid(study: Study, reason: str) -> dict:
-    """The row of a sample whose quantities the library refuses: every output NaN, the reason kept."""
-    row = {"status": "invalid_input", "reason": reason}
-    row.update({k: math.nan for k in ("objective", "min_separation", "clearance_ratio", "max_course_change_deg",
-                                      "max_speed_change", "time_loss")})
+    """The row of a sample whose quantities the library refuses: the same columns, outputs NaN, the reason kept."""
+    row = {"status": "invalid_input", "reason": reason, **dict.fromkeys(SUMMARY_OUTPUTS, math.nan)}
     for u in study.encounter.uavs:
-        row.update({f"{u.name}.{k}": math.nan for k in ("course_change_deg", "speed", "speed_change", "turn_onset",
-                                                         "brake_onset")})
-        row.update({f"{u.name}.braking": "", f"{u.name}.time_loss": math.nan})
+        row.update({f"{u.name}.{k}": "" if k == "braking" else math.nan for k in UAV_OUTPUTS})
     row.update(iterations=0, starts=0, solve_time=0.0, build_time=0.0, nlp_built=False)
     if study.verify:
         row.update(verified=False, verified_separation=math.nan)
