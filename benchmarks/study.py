@@ -4,11 +4,11 @@
 The study: Figure 7's encounter with ideal vehicles, course changes only (speeds held), method
 ``sqpmethod``; Latin hypercube over d_min, the distance and UAV 2's speed. Every figure is a median
 over repeats of whole :func:`run_study` calls into fresh directories (chunk files written), measured in
-one run, so the ratios compare like with like:
+one run with the engines taking turns in each round, so the ratios compare like with like:
 
 * serial: this process, its NLP already built (as in a long study);
 * 2 local processes: including the start-up of the spawned pool (each worker imports the library and
-  builds its NLP once);
+  builds its NLP once; measured alone too);
 * 2 Dask workers (``LocalCluster(n_workers=2, processes=True, threads_per_worker=1)``, started once):
   the steady state of a cluster.
 
@@ -22,6 +22,7 @@ import argparse
 import dataclasses
 import os
 import shutil
+import statistics
 import tempfile
 import time
 import warnings
@@ -64,26 +65,39 @@ def run(quick: bool) -> list[tuple[str, str, str]]:
     study = course_study(n, chunk_size=max(n // 20, 1))
     rows = [("machine load (1-min load average, 2 cores) at start", f"{os.getloadavg()[0]:.2f}",
              "other work on the machine: parallel figures are lower bounds")]
-    serial = median_time(one_run(study), reps)
-    rows.append((f"{n}-sample study, serial", f"{serial:.2f} s ({n / serial:.0f} encounters/s)",
-                 f"{1e3 * serial / n:.2f} ms per encounter"))
-    pool = median_time(one_run(study, workers=2), reps)
-    rows.append((f"{n}-sample study, 2 local processes", f"{pool:.2f} s ({n / pool:.0f} encounters/s)",
-                 f"parallel efficiency {100 * serial / (2 * pool):.0f} % (pool start-up included; target >= 80 %)"))
+    startup = median_time(one_run(course_study(2, chunk_size=1), workers=2), reps)
+    rows.append(("start-up of a 2-process pool (2-sample study)", f"{startup:.2f} s",
+                 "spawned workers import the library and build their NLP"))
     with LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cluster, \
             Client(cluster) as client:
-        dask = median_time(one_run(study, client=client), reps)
-        rows.append((f"{n}-sample study, 2 Dask workers", f"{dask:.2f} s ({n / dask:.0f} encounters/s)",
-                     f"parallel efficiency {100 * serial / (2 * dask):.0f} % (cluster running; target >= 80 %)"))
+        engines = {"serial": {}, "2 local processes": {"workers": 2}, "2 Dask workers": {"client": client}}
+        seconds = _interleaved(study, engines, reps)
+        serial = seconds["serial"]
+        for name, t in seconds.items():
+            note = (f"{1e3 * t / n:.2f} ms per encounter" if name == "serial" else
+                    f"parallel efficiency {100 * serial / (2 * t):.0f} % (target >= 80 %)"
+                    + (", pool start-up included" if "processes" in name else ", cluster running"))
+            rows.append((f"{n}-sample study, {name}", f"{t:.2f} s ({n / t:.0f} encounters/s)", note))
         large = course_study(big, chunk_size=500)
-        for label, engine in (("2 Dask workers", {"client": client}), ("2 local processes", {"workers": 2})):
-            t = time.perf_counter()
-            one_run(large, **engine)()
-            seconds = time.perf_counter() - t
-            rows.append((f"{big}-sample study, {label}", f"{seconds:.1f} s",
-                         f"{big / seconds:.0f} encounters/s (one run, 500-sample chunks)"))
+        for name in ("2 Dask workers", "2 local processes"):
+            t = _interleaved(large, {name: engines[name]}, 1, warm_up=False)[name]
+            rows.append((f"{big}-sample study, {name}", f"{t:.1f} s ({big / t:.0f} encounters/s)",
+                         f"parallel efficiency against the serial rate above {100 * serial / n * big / (2 * t):.0f} %"
+                         f" (one run, 500-sample chunks, load average {os.getloadavg()[0]:.2f} after)"))
     rows.append(("machine load at end", f"{os.getloadavg()[0]:.2f}", ""))
     return rows
+
+
+def _interleaved(study: Study, engines: dict, reps: int, warm_up: bool = True) -> dict[str, float]:
+    """Median wall time of whole runs per engine, the engines taking turns in each round: on a shared
+    machine a change of load then hits all of them alike (median_time would time one after the other)."""
+    times: dict[str, list[float]] = {name: [] for name in engines}
+    for _ in range(reps + warm_up):
+        for name, engine in engines.items():
+            t = time.perf_counter()
+            one_run(study, **engine)()
+            times[name].append(time.perf_counter() - t)
+    return {name: statistics.median(ts[warm_up:]) for name, ts in times.items()}
 
 
 def main(argv: list[str] | None = None) -> int:
