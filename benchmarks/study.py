@@ -13,7 +13,9 @@ one run with the engines taking turns in each round, so the ratios compare like 
   the steady state of a cluster.
 
 Parallel efficiency = serial time / (2 × parallel time); the target is >= 80 %. On a machine whose
-cores are busy with other work the parallel figures are lower bounds: the header says how loaded it was.
+cores are busy with other work the parallel figures are lower bounds: the table says how loaded it
+was, and gives the median CPU time of one solve per engine (``cpu_time`` column), which the load
+does not change: equal CPU times mean the workers do the serial work and only wait for a core.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from pathlib import Path
 
 from benchmarks.analytic import median_time, record
 from deconflict_opt import KNOT, NMI, Encounter, Pair, Vehicle
-from deconflict_opt.study import Parameter, Study, run_study
+from deconflict_opt.study import Parameter, Study, load_results, run_study
 
 RESULTS = Path(__file__).with_name("results") / "study.txt"
 FIG7 = Pair(90, 3 * NMI, 45, 15 * KNOT, 315, 20 * KNOT, NMI)
@@ -47,11 +49,13 @@ def course_study(samples: int, chunk_size: int) -> Study:
 
 
 def one_run(study: Study, **engine):
-    """A callable running the whole study once into a fresh directory (removed after)."""
-    def once():
+    """A callable running the whole study once into a fresh directory (removed after); it returns the
+    median CPU time of one solve in the process that ran it."""
+    def once() -> float:
         out = tempfile.mkdtemp(prefix="study-bench-")
         try:
             run_study(study, out, progress=False, **engine)
+            return float(load_results(out)["cpu_time"].median())
         finally:
             shutil.rmtree(out)
     return once
@@ -71,16 +75,17 @@ def run(quick: bool) -> list[tuple[str, str, str]]:
     with LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cluster, \
             Client(cluster) as client:
         engines = {"serial": {}, "2 local processes": {"workers": 2}, "2 Dask workers": {"client": client}}
-        seconds = _interleaved(study, engines, reps)
+        seconds, cpu = _interleaved(study, engines, reps)
         serial = seconds["serial"]
         for name, t in seconds.items():
             note = (f"{1e3 * t / n:.2f} ms per encounter" if name == "serial" else
                     f"parallel efficiency {100 * serial / (2 * t):.0f} % (target >= 80 %)"
                     + (", pool start-up included" if "processes" in name else ", cluster running"))
-            rows.append((f"{n}-sample study, {name}", f"{t:.2f} s ({n / t:.0f} encounters/s)", note))
+            rows.append((f"{n}-sample study, {name}", f"{t:.2f} s ({n / t:.0f} encounters/s)",
+                         f"{note}; CPU per solve {1e3 * cpu[name]:.2f} ms"))
         large = course_study(big, chunk_size=500)
         for name in ("2 Dask workers", "2 local processes"):
-            t = _interleaved(large, {name: engines[name]}, 1, warm_up=False)[name]
+            t = _interleaved(large, {name: engines[name]}, 1, warm_up=False)[0][name]
             rows.append((f"{big}-sample study, {name}", f"{t:.1f} s ({big / t:.0f} encounters/s)",
                          f"parallel efficiency against the serial rate above {100 * serial / n * big / (2 * t):.0f} %"
                          f" (one run, 500-sample chunks, load average {os.getloadavg()[0]:.2f} after)"))
@@ -88,16 +93,19 @@ def run(quick: bool) -> list[tuple[str, str, str]]:
     return rows
 
 
-def _interleaved(study: Study, engines: dict, reps: int, warm_up: bool = True) -> dict[str, float]:
+def _interleaved(study: Study, engines: dict, reps: int, warm_up: bool = True):
     """Median wall time of whole runs per engine, the engines taking turns in each round: on a shared
-    machine a change of load then hits all of them alike (median_time would time one after the other)."""
+    machine a change of load then hits all of them alike (median_time would time one after the other).
+    Also the median CPU time of one solve per engine: what the work costs whatever the load."""
     times: dict[str, list[float]] = {name: [] for name in engines}
+    cpu: dict[str, list[float]] = {name: [] for name in engines}
     for _ in range(reps + warm_up):
         for name, engine in engines.items():
             t = time.perf_counter()
-            one_run(study, **engine)()
+            cpu[name].append(one_run(study, **engine)())
             times[name].append(time.perf_counter() - t)
-    return {name: statistics.median(ts[warm_up:]) for name, ts in times.items()}
+    return ({name: statistics.median(ts[warm_up:]) for name, ts in times.items()},
+            {name: statistics.median(cs[warm_up:]) for name, cs in cpu.items()})
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -19,7 +19,7 @@ pd = pytest.importorskip("pandas")
 FIG7 = Pair(90, 3 * NMI, 45, 15 * KNOT, 315, 20 * KNOT, NMI)
 BASE = Encounter.from_pair(FIG7, Vehicle.ideal())
 SEPARATION_RTOL = 1e-9   # the optimum lies on the boundary (resolution.VERIFY_RTOL)
-TIMING = ["solve_time", "build_time", "nlp_built", "pid"]  # differ between runs by nature
+TIMING = ["solve_time", "cpu_time", "build_time", "nlp_built", "pid"]  # differ between runs by nature
 D_MIN = Parameter("d_min", "d_min", 0.8 * NMI, 1.2 * NMI)
 IRRELEVANT = Parameter("vmax", "vehicle.max_speed", 15.0, 30.0)
 """Above both programme speeds, and speeds may only decrease (Limits' default): no effect at all."""
@@ -157,6 +157,20 @@ def test_results_agree_with_solves_of_hand_built_encounters(tmp_path):
         assert d >= row.d_min * (1 - SEPARATION_RTOL) and d == pytest.approx(row.min_separation, rel=1e-9)
 
 
+def test_verified_dynamic_study(tmp_path):
+    """The paper vehicle (turn rate with lag, braking laws): a flown manoeuvre per sample, checked by the
+    independent simulation, and the turn-rate parameter really reaches the vehicle."""
+    base = Encounter.from_pair(FIG7, Vehicle.load("paper"))
+    study = Study(base, (Parameter("rate", "vehicle.max_turn_rate_deg_s", 1.0, 3.0),), sampler="grid", levels=2,
+                  verify=True, method="sqp")
+    run_study(study, tmp_path)
+    rows = load_results(tmp_path)
+    assert list(rows.status) == ["optimal", "optimal"] and rows.verified.all()
+    assert (rows.verified_separation >= NMI * (1 - 1e-6)).all()
+    assert (rows["UAV1.time_loss"] + rows["UAV2.time_loss"] == rows.time_loss).all() and (rows.time_loss > 0).all()
+    assert rows.objective[0] > rows.objective[1]  # a slower turn costs more
+
+
 SOLVE_SAMPLE = study_run._solve_sample
 
 
@@ -215,13 +229,15 @@ def test_serial_process_pool_and_dask_give_the_same_results_and_build_once_per_w
     with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
         assert run_study(study, tmp_path / "dask", client=client).engine == "dask"
+        assert run_study(study, tmp_path / "address", scheduler=cluster.scheduler_address).engine == "dask"
     serial = load_results(tmp_path / "serial")
-    for name in ("pool", "dask"):
+    # each worker process compiled the NLP once, for its first sample, whatever number of chunks it ran;
+    # the same Dask workers, given the study again, compiled nothing
+    for name, built in (("pool", 1), ("dask", 1), ("address", 0)):
         rows = load_results(tmp_path / name)
         _same_results(serial, rows)
         builds = rows.groupby("pid")["nlp_built"].sum()
-        # each worker process compiled the NLP once, for its first sample, whatever number of chunks it ran
-        assert 1 <= len(builds) <= 2 and (builds == 1).all(), (name, builds.to_dict())
+        assert 1 <= len(builds) <= 2 and (builds == built).all(), (name, builds.to_dict())
         assert rows.groupby("pid").size().sum() == 16
 
 

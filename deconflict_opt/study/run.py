@@ -26,7 +26,7 @@ UAV_OUTPUTS = ("course_change_deg", "speed", "speed_change", "turn_onset", "brak
 """Per UAV: column ``<name>.<output>``."""
 
 
-def _outputs(study: Study, enc: Encounter, res, seconds: float) -> dict:
+def _outputs(study: Study, enc: Encounter, res, seconds: float, cpu: float) -> dict:
     """One result row's outputs from a Resolution."""
     pairs = [s.distance for s in res.separations]
     radius = {z.name: z.radius for z in enc.zones}
@@ -40,7 +40,7 @@ def _outputs(study: Study, enc: Encounter, res, seconds: float) -> dict:
         values = (m.course_change_deg, m.speed, dv, m.turn_onset, m.brake_onset, m.braking,
                   float(res.time_loss.get(m.uav, 0.0)))
         row.update({f"{m.uav}.{k}": v for k, v in zip(UAV_OUTPUTS, values)})
-    row.update(iterations=res.stats.iterations, starts=res.stats.starts, solve_time=seconds,
+    row.update(iterations=res.stats.iterations, starts=res.stats.starts, solve_time=seconds, cpu_time=cpu,
                build_time=res.stats.build_time, nlp_built=res.stats.build_time > 0.0)
     if study.verify:
         check = res.verify()
@@ -53,7 +53,7 @@ def _invalid(study: Study, reason: str) -> dict:
     row = {"status": "invalid_input", "reason": reason, **dict.fromkeys(SUMMARY_OUTPUTS, math.nan)}
     for u in study.encounter.uavs:
         row.update({f"{u.name}.{k}": "" if k == "braking" else math.nan for k in UAV_OUTPUTS})
-    row.update(iterations=0, starts=0, solve_time=0.0, build_time=0.0, nlp_built=False)
+    row.update(iterations=0, starts=0, solve_time=0.0, cpu_time=0.0, build_time=0.0, nlp_built=False)
     if study.verify:
         row.update(verified=False, verified_separation=math.nan)
     return row
@@ -66,13 +66,13 @@ def _solve_sample(study: Study, index: int, values: np.ndarray) -> dict:
     row.update(zip((p.name for p in study.parameters), values.tolist()))
     try:
         enc = study.encounter_at(values)
-        t = time.perf_counter()
+        t, cpu = time.perf_counter(), time.process_time()
         res = solve(enc, method=study.method, weights=study.weights, limits=study.limits)
-        seconds = time.perf_counter() - t
+        seconds, cpu = time.perf_counter() - t, time.process_time() - cpu
     except InvalidInputError as exc:  # a combination of bounds the library refuses: recorded, not dropped
         row.update(_invalid(study, str(exc)))
     else:
-        row.update(_outputs(study, enc, res, seconds))
+        row.update(_outputs(study, enc, res, seconds, cpu))
     row["pid"] = os.getpid()
     return row
 

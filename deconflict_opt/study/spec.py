@@ -299,7 +299,7 @@ def unit_problem(study: Study) -> dict:
 MORRIS_LEVELS = 4
 """Grid levels of the Morris sampler (SALib's default)."""
 _RESERVED = ("sample", "seed", "status", "reason", "objective", "min_separation", "clearance_ratio",
-             "max_course_change_deg", "max_speed_change", "time_loss", "iterations", "starts", "solve_time",
+             "max_course_change_deg", "max_speed_change", "time_loss", "iterations", "starts", "solve_time", "cpu_time",
              "build_time", "nlp_built", "pid", "verified", "verified_separation")
 """Result columns that are not per UAV (a parameter may not take their names)."""
 
