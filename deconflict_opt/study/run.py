@@ -169,7 +169,8 @@ def run_study(study: Study, out_dir, workers: int | None = None, scheduler: str 
         its samples are solved. Chunks already there are not solved again; a directory holding another
         study's results is refused.
     workers : int, optional
-        Local worker processes (None or 1: this process).
+        Local worker processes (None or 1: this process). They are spawned, not forked (a clean
+        interpreter each): a script that uses them needs the ``if __name__ == "__main__":`` guard.
     scheduler : str, optional
         Address of a Dask scheduler (``tcp://host:8786``): the samples run on its workers.
     client : distributed.Client, optional
