@@ -4,6 +4,8 @@ Sobol and Morris indices against known answers, study files."""
 import dataclasses
 import math
 import pickle
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -421,6 +423,20 @@ def test_weights_travel_to_workers():
     assert pickle.loads(pickle.dumps(w)) == w
     study = _study(weights=w)
     assert pickle.loads(pickle.dumps(study)) == study
+
+
+def test_without_the_extra_a_study_samples_and_running_it_says_what_to_install(tmp_path):
+    code = ("import sys\n"
+            "for m in ('pandas', 'SALib', 'distributed', 'pyarrow', 'tqdm'): sys.modules[m] = None  # not installed\n"
+            "from deconflict_opt import NMI, Encounter, Pair, Vehicle\n"
+            "from deconflict_opt.study import Parameter, Study, run_study\n"
+            "enc = Encounter.from_pair(Pair(90, 3 * NMI, 45, 8, 315, 10, NMI), Vehicle.ideal())\n"
+            "study = Study(enc, (Parameter('d', 'd_min', 1500.0, 2000.0),), samples=3)\n"
+            "print(study.sample_values().shape)\n"
+            f"run_study(study, {str(tmp_path)!r})\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.stdout.strip() == "(3, 1)" and out.returncode == 1
+    assert "ImportError: deconflict_opt.study needs 'pandas': pip install 'deconflict_opt[study]'" in out.stderr
 
 
 def test_a_missing_optional_dependency_says_what_to_install():
