@@ -206,6 +206,13 @@ def test_resume_after_a_crash_solves_each_remaining_sample_once(tmp_path, monkey
     _same_results(load_results(tmp_path / "crashed"), load_results(tmp_path / "whole"))
 
 
+def test_progress_bar_on_request(tmp_path, capsys):
+    run_study(_study(sampler="lhs", samples=3), tmp_path / "a", progress=True)
+    assert "3/3" in capsys.readouterr().err
+    run_study(_study(sampler="lhs", samples=3), tmp_path / "b", progress=False)
+    assert capsys.readouterr().err == ""
+
+
 def test_a_different_study_is_not_mixed_into_old_results(tmp_path):
     run_study(_study(sampler="lhs", samples=2, seed=1), tmp_path)
     with pytest.raises(InvalidInputError, match="fingerprint"):

@@ -19,6 +19,16 @@ Targets (what a parameter sets; SI units, degrees where the name ends in ``_deg`
                                            max_accel, and the braking law's mass, mu, v_p)
     zone[<i|name>].<x|y|radius>            a keep-out zone
 
+Result columns: ``sample``, ``seed``, one per parameter; ``status`` (a :class:`~deconflict_opt.Status`
+value, or ``invalid_input`` with the library's message as ``reason`` when it refused the sample's
+quantities), ``reason``, ``objective``, ``min_separation`` (m, the closest pair as planned),
+``clearance_ratio`` (pairs and keep-out zones, over their required distance), ``max_course_change_deg``,
+``max_speed_change`` (m/s), ``time_loss`` (s, summed over the UAVs); per UAV ``<name>.course_change_deg``,
+``.speed``, ``.speed_change``, ``.turn_onset``, ``.brake_onset``, ``.braking``, ``.time_loss``; then
+``iterations``, ``starts``, ``solve_time`` and ``cpu_time`` (s, of the solve), ``build_time``,
+``nlp_built``, ``pid`` (the worker process); with ``Study.verify``, ``verified`` and
+``verified_separation`` (m, flown by the independent simulation).
+
 Parameters are applied in their order. Determinism: the samples depend only on the study (its seed
 above all); sample ``i`` carries the seed ``SeedSequence([seed, i])`` (the ``random`` sampler draws
 it from that seed alone), so results do not depend on chunking, workers or order of completion.
