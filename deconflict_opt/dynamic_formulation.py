@@ -49,6 +49,8 @@ WINDOW_NUDGE = 1e-8
 """Weight of the windows' scaled lengths in what the solvers minimise (they are flat directions)."""
 SAMPLES = 12
 """Sample intervals per transient window."""
+POSITION_TIMES = 16
+"""Times per evaluation of the compiled plan positions (the grid of the closest-approach search)."""
 
 
 @dataclass(frozen=True)
@@ -144,11 +146,12 @@ class DynamicNLP(CompiledNLP):
         self.report = ca.Function("report", [x, p], report, ["x", "p"],
                                   ["time_loss", "offset", "entry_end", "exit_end", "evasion_start",
                                    "evasion_velocity", "closest_distance", "closest_time"])
-        # the plan's positions at any t <= T2 (entry motion until the exit window, exit motion in it)
-        t = ca.SX.sym("t")
-        self.positions = ca.Function("positions", [x, p, t], [ca.horzcat(*[
+        # the plan's positions at POSITION_TIMES times (entry motion until the exit window, exit motion
+        # from it): one function of a vector of times, so that the t-independent integrals are shared
+        times = ca.SX.sym("t", POSITION_TIMES)
+        self.positions = ca.Function("positions", [x, p, times], [ca.horzcat(*[
             ca.if_else(t <= x_lo, self._at(motions[i], par[i], "entry", t), self._at(motions[i], par[i], "exit", t))
-            for i in range(n)])])
+            for t in ca.vertsplit(times) for i in range(n)])], {"cse": True})
         # windows no longer than needed: a nudge of 1e-8 (the solvers see f ~ 1) on their scaled lengths
         windows = x[s.n_vars - 3:]
         self._compile(x, p, f, p[-1], g, WINDOW_NUDGE * (windows[0] + windows[2] - windows[1]))

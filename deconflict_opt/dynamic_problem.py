@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from .dynamic_formulation import UAV_PARAMETERS, DynamicStructure, dynamic_nlp_for
+from .dynamic_formulation import POSITION_TIMES, UAV_PARAMETERS, DynamicStructure, dynamic_nlp_for
 from .dynamics import PASSIVE_FLOOR, SETTLE_LAGS, MotionKind, transient_duration
 from .errors import InvalidInputError
 from .formulation import SolveSetup
@@ -27,10 +27,9 @@ SPEED_TOL = 1e-9
 ENTRY_CAP_SHARE = 0.8
 """The entry window is left unsampled when a start's entry transients take at most this share of the
 time before which no pair can close to d (their bound in the NLP is that whole time)."""
-CLOSEST_GRID = 200
-ZOOMS = 3
-"""Points of each grid, and grids, searching the plan before its final legs for each row's closest
-approach (the last grid's step is about 1e-7 of the window: the distance to rounding)."""
+CLOSEST_GRID = POSITION_TIMES
+ZOOMS = 2
+"""Points of each grid, and grids, searching one sample step either side of each row's closest candidate."""
 LAW_NAMES = {"hold": "none", "active": "active", "passive": "passive", "ramp_down": "decel", "ramp_up": "accel"}
 """Speed law -> the ``Manoeuvre.braking`` label."""
 
@@ -225,14 +224,46 @@ class DynamicModel:
         return out
 
     def closest(self, setup: SolveSetup, motion: dict) -> tuple[np.ndarray, np.ndarray]:
-        """Each row's closest approach in the plan: the report's candidates (the samples and the straight
-        legs' exact closest points) and, before the final legs, a dense grid zoomed in around each row's
-        smallest gap (a pair that is not binding may pass closest between samples)."""
+        """Each row's closest approach in the plan: one sample step either side of the report's best
+        candidate (a window sample or a straight leg's exact closest point) searched by two grids and a
+        parabolic step. A pair that is not binding may pass closest between samples, where the report
+        alone was up to 3e-4 of d_min too far; a second local minimum elsewhere, below the best
+        candidate, is not looked for."""
         nlp, x = setup.nlp, motion["x"]
         distance, when = (a.copy() for a in motion["closest"])
-        t2 = float(x[-1] * setup.scale[-1])
-        if not t2 > 0.0:
+        t1, x_lo, t2 = x[-3:] * setup.scale[-3:]
+        step = max(t1, t2 - x_lo) / nlp.structure.samples
+        if not step > 0.0:
             return distance, when
+        zones = np.vstack([self.rows["zx"], self.rows["zy"]])
+        rows = nlp.structure.rows
+
+        def gaps(grid):  # each row's distance at its own grid's times (row, point)
+            out = np.empty(grid.shape)
+            for q, (a, b) in enumerate(rows):
+                pos = np.array(nlp.positions(x, setup.p, grid[q])).reshape(2, POSITION_TIMES, -1)
+                other = pos[:, :, b] if b >= 0 else zones[:, [q]]
+                out[q] = np.hypot(*(other - pos[:, :, a]))
+            return out
+
+        lo, hi = np.maximum(when - step, 0.0), when + step
+        for _ in range(ZOOMS):
+            grid = np.linspace(lo, hi, CLOSEST_GRID).T
+            values = gaps(grid)
+            k = np.clip(np.argmin(values, axis=1), 1, CLOSEST_GRID - 2)
+            at = np.arange(len(rows))
+            lo, hi = grid[at, k - 1], grid[at, k + 1]
+        f0, f1, f2 = (values[at, k + j] for j in (-1, 0, 1))  # the vertex of the parabola through them
+        h = (hi - lo) / 2.0
+        curvature = f0 - 2.0 * f1 + f2
+        vertex = grid[at, k] + np.where(curvature > 0.0, 0.5 * h * (f0 - f2) / np.where(curvature > 0, curvature, 1.0),
+                                        0.0)
+        candidates = np.concatenate([grid, vertex[:, None]], axis=1)
+        values = np.concatenate([values, gaps(np.repeat(vertex[:, None], CLOSEST_GRID, axis=1))[:, :1]], axis=1)
+        best = np.argmin(values, axis=1)
+        better = values[at, best] < distance
+        distance[better], when[better] = values[at, best][better], candidates[at, best][better]
+        return distance, when
         zones = np.vstack([self.rows["zx"], self.rows["zy"]])
         rows = nlp.structure.rows
 
