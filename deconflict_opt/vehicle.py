@@ -11,6 +11,9 @@ with its value, its unit and where it comes from::
     [parameters]
     max_speed = { value = 12.0, unit = "m/s", source = "..." }
 
+    [autopilot]   # optional: what the closed loop (deconflict_opt.autopilot) needs beyond [parameters]
+    thrust_lag = { value = 1.0, unit = "s", source = "..." }
+
 Units are converted to SI on loading; an unknown unit, a missing parameter,
 an unknown key or an unphysical value raises :class:`ModelFileError` naming
 the file, the field and the value.
@@ -27,7 +30,7 @@ from pathlib import Path
 
 from . import _checks
 from .errors import ModelFileError
-from .units import KNOT
+from .units import G0, KNOT
 
 
 @dataclass(frozen=True)
@@ -54,6 +57,48 @@ class Braking:
 
 
 @dataclass(frozen=True)
+class Autopilot:
+    """Parameters of the flight-control loops (:mod:`deconflict_opt.autopilot`) beyond the vehicle's.
+
+    The turn-rate lag (``Vehicle.turn_lag``) and limit, and the braking plant (``Vehicle.braking``), are
+    the vehicle's own: the optimiser and the autopilot read the same numbers.
+
+    Attributes
+    ----------
+    thrust_lag : float
+        Time constant in s of the first-order lag between commanded and actual thrust (or, for a
+        multirotor, horizontal force by tilting).
+    max_thrust : float
+        Largest forward thrust in N; reverse thrust is limited by the braking law to ``mu * v_p**2``.
+    max_bank_deg : float or None
+        Bank-angle limit in degrees of a vehicle that turns by banking (turn rate ``g tan φ / V``); the
+        lag ``Vehicle.turn_lag`` then acts on the bank angle. ``None``: the lag acts on the turn rate.
+    design_step : float
+        Size in m of the track-offset step (across and along track) the design is checked on.
+    planning_margin : float
+        Metres added per UAV to ``d_min`` by :func:`deconflict_opt.closed_loop.plan` (the measured drift
+        of the closed loop from the optimiser's model, with a safety factor).
+    """
+
+    thrust_lag: float
+    max_thrust: float
+    max_bank_deg: float | None
+    design_step: float
+    planning_margin: float
+
+    def __post_init__(self) -> None:
+        for name in ("thrust_lag", "max_thrust", "design_step"):
+            object.__setattr__(self, name, _checks.positive(f"Autopilot.{name}", getattr(self, name)))
+        object.__setattr__(self, "planning_margin",
+                           _checks.non_negative("Autopilot.planning_margin", self.planning_margin))
+        if self.max_bank_deg is not None:
+            bank = _checks.positive("Autopilot.max_bank_deg", self.max_bank_deg)
+            if bank >= 90.0:
+                raise ModelFileError(f"Autopilot.max_bank_deg must be < 90, got {self.max_bank_deg!r}")
+            object.__setattr__(self, "max_bank_deg", bank)
+
+
+@dataclass(frozen=True)
 class Vehicle:
     """What a UAV can do.
 
@@ -73,6 +118,9 @@ class Vehicle:
     max_accel : float
         Acceleration limit in m/s^2 when regaining programme speed; ``inf`` for
         instantaneous.
+    autopilot : Autopilot or None
+        Flight-control parameters; needed to fly a manoeuvre in closed loop
+        (:func:`deconflict_opt.closed_loop.simulate`).
     """
 
     name: str
@@ -82,6 +130,7 @@ class Vehicle:
     turn_lag: float
     braking: Braking | None
     max_accel: float
+    autopilot: Autopilot | None = None
 
     def __post_init__(self) -> None:
         _checks.text("Vehicle.name", self.name)
@@ -97,6 +146,30 @@ class Vehicle:
         object.__setattr__(self, "max_accel", _checks.positive_or_inf("Vehicle.max_accel", self.max_accel))
         if self.braking is not None and not isinstance(self.braking, Braking):
             raise ModelFileError(f"Vehicle.braking must be a Braking or None, got {self.braking!r}")
+        if self.autopilot is not None:
+            self._check_autopilot()
+
+    def _check_autopilot(self) -> None:
+        """The closed loop must be able to fly whatever the optimiser plans for this vehicle."""
+        ap = self.autopilot
+        if not isinstance(ap, Autopilot):
+            raise ModelFileError(f"Vehicle.autopilot must be an Autopilot or None, got {ap!r}")
+        if self.braking is None or not math.isfinite(self.max_speed) or not math.isfinite(self.max_accel) \
+                or not math.isfinite(self.max_turn_rate_deg_s) or self.turn_lag <= 0.0:
+            raise ModelFileError(f"Vehicle.autopilot needs a braking model, finite max_speed, max_accel and "
+                                 f"max_turn_rate and turn_lag > 0 (the plant it controls); vehicle {self.name!r}")
+        b = self.braking
+        needed = b.mu * self.max_speed ** 2 + b.mass * self.max_accel
+        if ap.max_thrust < needed:
+            raise ModelFileError(
+                f"Autopilot.max_thrust ({ap.max_thrust!r} N) cannot hold max_speed {self.max_speed:.6g} m/s while "
+                f"accelerating at max_accel: needs >= mu V^2 + m a = {needed:.6g} N")
+        if ap.max_bank_deg is not None:
+            at_max = math.degrees(G0 * math.tan(math.radians(ap.max_bank_deg)) / self.max_speed)
+            if self.max_turn_rate_deg_s > at_max:
+                raise ModelFileError(
+                    f"Vehicle.max_turn_rate_deg_s ({self.max_turn_rate_deg_s!r}) exceeds the bank-limited turn rate "
+                    f"g tan({ap.max_bank_deg:.6g} deg) / max_speed = {at_max:.6g} deg/s at max_speed")
 
     @property
     def is_ideal(self) -> bool:
@@ -151,6 +224,16 @@ _UNITS: dict[str, tuple[dict[str, float], bool]] = {
 }
 
 
+# [autopilot] entries: (units, required?, the Autopilot field)
+_AUTOPILOT: dict[str, tuple[dict[str, float], bool, str]] = {
+    "thrust_lag": ({"s": 1.0}, True, "thrust_lag"),
+    "max_thrust": ({"N": 1.0}, True, "max_thrust"),
+    "max_bank": ({"deg": 1.0}, False, "max_bank_deg"),
+    "design_step": ({"m": 1.0}, True, "design_step"),
+    "planning_margin": ({"m": 1.0}, True, "planning_margin"),
+}
+
+
 def _read_model(path) -> Vehicle:
     where = str(path)
     try:
@@ -162,10 +245,14 @@ def _read_model(path) -> Vehicle:
     header, params = data.get("vehicle"), data.get("parameters")
     if not isinstance(header, dict) or not isinstance(params, dict):
         raise ModelFileError(f"{where}: needs a [vehicle] table and a [parameters] table")
-    values = {key: _parameter(where, key, params.get(key)) for key in _UNITS if key in params or _UNITS[key][1]}
+    values = {key: _parameter(where, key, params.get(key), _UNITS[key][0])
+              for key in _UNITS if key in params or _UNITS[key][1]}
     unknown = set(params) - set(_UNITS)
     if unknown:
         raise ModelFileError(f"{where}: unknown parameter(s) {sorted(unknown)}")
+    unknown = set(data) - {"vehicle", "parameters", "autopilot"}
+    if unknown:
+        raise ModelFileError(f"{where}: unknown table(s) {sorted(unknown)}")
     braking_keys = ("mass", "mu", "v_p")
     present = [k for k in braking_keys if k in values]
     if present and len(present) != 3:
@@ -176,24 +263,39 @@ def _read_model(path) -> Vehicle:
             name=_checks.text(f"{where}: vehicle.name", header.get("name")),
             min_speed=values["min_speed"], max_speed=values["max_speed"],
             max_turn_rate_deg_s=values["max_turn_rate"], turn_lag=values["turn_lag"],
-            braking=braking, max_accel=values["max_accel"],
+            braking=braking, max_accel=values["max_accel"], autopilot=_read_autopilot(where, data),
         )
     except (ValueError, TypeError) as exc:
         raise ModelFileError(f"{where}: {exc}") from exc
 
 
-def _parameter(where: str, key: str, entry: object) -> float:
+def _read_autopilot(where: str, data: dict) -> Autopilot | None:
+    table = data.get("autopilot")
+    if table is None:
+        return None
+    if not isinstance(table, dict):
+        raise ModelFileError(f"{where}: [autopilot] must be a table, got {table!r}")
+    unknown = set(table) - set(_AUTOPILOT)
+    if unknown:
+        raise ModelFileError(f"{where}: unknown autopilot parameter(s) {sorted(unknown)}")
+    fields = {"max_bank_deg": None}
+    for key, (units, required, field_name) in _AUTOPILOT.items():
+        if key in table or required:
+            fields[field_name] = _parameter(where, key, table.get(key), units, "autopilot parameter")
+    return Autopilot(**fields)
+
+
+def _parameter(where: str, key: str, entry: object, units: dict[str, float], kind: str = "parameter") -> float:
     if entry is None:
-        raise ModelFileError(f"{where}: missing parameter {key!r}")
+        raise ModelFileError(f"{where}: missing {kind} {key!r}")
     if not isinstance(entry, dict) or "value" not in entry or "unit" not in entry:
-        raise ModelFileError(f"{where}: parameter {key!r} must be {{ value = ..., unit = ..., source = ... }}, got {entry!r}")
-    units, _ = _UNITS[key]
+        raise ModelFileError(f"{where}: {kind} {key!r} must be {{ value = ..., unit = ..., source = ... }}, got {entry!r}")
     unit = entry["unit"]
     if unit not in units:
-        raise ModelFileError(f"{where}: parameter {key!r} has unit {unit!r}; expected one of {sorted(units)}")
+        raise ModelFileError(f"{where}: {kind} {key!r} has unit {unit!r}; expected one of {sorted(units)}")
     value = entry["value"]
     if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value):
-        raise ModelFileError(f"{where}: parameter {key!r} has value {value!r}; expected a number")
+        raise ModelFileError(f"{where}: {kind} {key!r} has value {value!r}; expected a number")
     if "source" not in entry:
-        raise ModelFileError(f"{where}: parameter {key!r} must say where it comes from (source = ...)")
+        raise ModelFileError(f"{where}: {kind} {key!r} must say where it comes from (source = ...)")
     return float(value) * units[unit]
