@@ -44,7 +44,7 @@ from .vehicle import Vehicle
 OVERSHOOT_TOL = 0.01
 """Percent: a step response counts as without overshoot below this (the integration's tolerance is
 ~1e-6 percent; saturation transients that matter are far above)."""
-DESIGN_SPEEDS = 7
+DESIGN_SPEEDS = 5
 """Speeds in the gain table over the vehicle's speed range."""
 FACTORS = (1.0, 0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2)
 """Pole-speed factors tried, fastest first."""
@@ -368,7 +368,7 @@ def design(vehicle: Vehicle) -> Design:
     """
     v = _autopiloted(vehicle)
     channels = {}
-    for name in ("heading", "speed"):
+    for name in ("speed", "heading"):  # a track offset across couples into the speed channel, not back
         for factor in FACTORS:
             gains, poles = _table(v, name, factor)
             channels[name] = ChannelDesign(name, tuple(float(s) for s in _speeds(v)), gains, factor, poles,
@@ -389,7 +389,8 @@ def design(vehicle: Vehicle) -> Design:
 
 
 def _trial(vehicle: Vehicle, channels: dict, name: str) -> Design:
-    """A design to test one channel with: the other channel at its triple pole until designed."""
+    """A design to test one channel with (the heading channel's test uses the speed design already made;
+    the speed channel's test, straight flight, does not excite the heading channel)."""
     other = "speed" if name == "heading" else "heading"
     if other not in channels:
         gains, poles = _table(vehicle, other, 1.0)

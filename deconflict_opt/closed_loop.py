@@ -36,7 +36,7 @@ SAMPLES_PER_D_MIN = 20
 is then found by a local closest approach)."""
 SAMPLES_PER_LAG = 4
 """Reference samples per smallest actuator time constant (the references are linear in between)."""
-RTOL, ATOL = 1e-8, 1e-7
+RTOL, ATOL = 1e-7, 1e-5
 
 
 @dataclass(frozen=True)
