@@ -12,7 +12,8 @@ __version__ = "0.1.0"
 
 _EXPORTS = {
     "Pair": "encounter", "UAV": "encounter", "Encounter": "encounter", "CourseSector": "encounter", "KeepOutZone": "encounter",
-    "Vehicle": "vehicle", "Braking": "vehicle", "available_models": "vehicle",
+    "Vehicle": "vehicle", "Braking": "vehicle", "Autopilot": "vehicle", "available_models": "vehicle",
+    "simulate": "closed_loop", "plan": "closed_loop",
     "Status": "status",
     "solve": "optimiser", "Method": "optimiser", "Weights": "options", "Limits": "options",
     "Resolution": "resolution", "Manoeuvre": "resolution",
@@ -20,6 +21,7 @@ _EXPORTS = {
     "DeconflictError": "errors", "InvalidInputError": "errors", "InvalidTypeError": "errors",
     "ModelFileError": "errors",
     "analytic": None, "braking": None, "angles": None, "units": None, "dynamics": None, "simulation": None,
+    "autopilot": None, "closed_loop": None,
 }
 
 __all__ = sorted(_EXPORTS)

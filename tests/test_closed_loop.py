@@ -1,0 +1,128 @@
+"""Closed-loop flight of planned manoeuvres (deconflict_opt.closed_loop)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from deconflict_opt import UAV, Encounter, Status, Vehicle
+from deconflict_opt.closed_loop import ClosedLoopFlight, plan, simulate
+from deconflict_opt.errors import InvalidInputError, InvalidTypeError
+
+TARGET = 1.0 - 1e-3
+"""The issue's bound on the realised minimum separation over d_min."""
+
+
+def crossing(vehicle: Vehicle, d_min: float, speed: float, time_to_conflict: float) -> Encounter:
+    """Two UAVs converging at right angles on nearly the same point; the first may only change speed
+    (so that a braking law is flown as well as a turn)."""
+    a = UAV("A", 0.0, -speed * time_to_conflict, 0.0, speed, vehicle, can_turn=False)
+    b = UAV("B", -0.9 * speed * time_to_conflict + 0.2 * d_min, 0.0, 90.0, 0.9 * speed, vehicle)
+    return Encounter((a, b), d_min=d_min)
+
+
+@pytest.fixture(scope="module")
+def multirotor():
+    enc = crossing(Vehicle.load("multirotor"), 20.0, 10.0, 30.0)
+    res = plan(enc)
+    assert res.status is Status.OPTIMAL
+    return enc, res, simulate(enc, res)
+
+
+def test_realised_separation_holds(multirotor):
+    enc, res, flight = multirotor
+    assert isinstance(flight, ClosedLoopFlight)
+    assert {m.braking for m in res.manoeuvres} & {"active", "passive"}, "the case must fly a braking law"
+    assert flight.ratio >= TARGET
+    assert flight.ratio >= 1.0  # the margin covers the drift
+    assert not flight.violations
+
+
+def test_separation_agrees_with_the_sampled_distance(multirotor):
+    """The reported minimum is at most the smallest sample and at least it minus the chord error."""
+    enc, _, flight = multirotor
+    tr = flight.flown
+    d = np.hypot(tr.x[1] - tr.x[0], tr.y[1] - tr.y[0])
+    sep = flight.separations[0]
+    step = np.max(np.diff(tr.t))
+    assert sep.distance <= d.min() + 1e-12
+    assert sep.distance >= d.min() - (2 * enc.uavs[0].vehicle.max_speed * step) ** 2 / enc.d_min
+    assert (sep.first, sep.second) == ("A", "B")
+
+
+def test_the_reference_is_the_verified_plan(multirotor):
+    _, res, flight = multirotor
+    planned = res.trajectory(flight.planned.t)
+    np.testing.assert_array_equal(flight.planned.x, planned.x)
+    np.testing.assert_array_equal(flight.planned.speed, planned.speed)
+
+
+def test_drift_is_small_within_the_margin_and_removed_at_the_end(multirotor):
+    enc, _, flight = multirotor
+    for i, (u, drift) in enumerate(zip(enc.uavs, flight.drift)):
+        assert drift.position <= u.vehicle.autopilot.planning_margin
+        end = math.hypot(flight.flown.x[i, -1] - flight.planned.x[i, -1], flight.flown.y[i, -1] - flight.planned.y[i, -1])
+        assert end <= 1e-2 * drift.position + 1e-5  # the track loops bring the UAV back onto its plan
+        assert flight.flown.speed[i, -1] == pytest.approx(u.speed, rel=1e-4)
+
+
+def test_drift_comes_from_the_thrust_lag(multirotor):
+    """With a ten times faster thrust actuator the flown motion approaches the plan (the feedforward is
+    the plan's own model): the drift of the braking UAV falls by at least five times."""
+    enc, res, flight = multirotor
+    v = enc.uavs[0].vehicle
+    fast = replace(v, autopilot=replace(v.autopilot, thrust_lag=v.autopilot.thrust_lag / 10.0))
+    enc_fast = replace(enc, uavs=tuple(replace(u, vehicle=fast) for u in enc.uavs))
+    flight_fast = simulate(enc_fast, replace(res, encounter=replace(res.encounter, uavs=tuple(
+        replace(u, vehicle=fast) for u in res.encounter.uavs))))
+    assert flight.drift[0].position > 0.0
+    assert flight_fast.drift[0].position <= flight.drift[0].position / 5.0
+
+
+def test_fixed_wing_flies_by_banking_and_keeps_separation():
+    enc = crossing(Vehicle.load("fixed_wing"), 150.0, 25.0, 60.0)
+    res = plan(enc)
+    assert res.status is Status.OPTIMAL
+    flight = simulate(enc, res)
+    assert flight.ratio >= 1.0
+    assert flight.drift[1].course_deg > 0.0  # bank dynamics differ from the planned turn-rate lag
+    assert flight.drift[1].position <= enc.uavs[1].vehicle.autopilot.planning_margin
+
+
+def test_plan_adds_the_margins():
+    enc = crossing(Vehicle.load("multirotor"), 20.0, 10.0, 30.0)
+    margin = enc.uavs[0].vehicle.autopilot.planning_margin
+    assert plan(enc).encounter.d_min == pytest.approx(20.0 + 2 * margin)
+    assert plan(enc, margin=3.0).encounter.d_min == 23.0
+    with pytest.raises(InvalidInputError, match="margin"):
+        plan(enc, margin=-1.0)
+    with pytest.raises(InvalidTypeError, match="encounter"):
+        plan("encounter")
+
+
+def test_bad_input(multirotor):
+    enc, res, _ = multirotor
+    with pytest.raises(InvalidTypeError, match="encounter"):
+        simulate(None, res)
+    with pytest.raises(InvalidTypeError, match="resolution"):
+        simulate(enc, None)
+    other = replace(enc, uavs=(replace(enc.uavs[0], x=1.0), enc.uavs[1]))
+    with pytest.raises(InvalidInputError, match="other UAVs"):
+        simulate(other, res)
+    too_fast = replace(res, manoeuvres=(replace(res.manoeuvres[0], speed=99.0), res.manoeuvres[1]))
+    with pytest.raises(InvalidInputError, match=r"Manoeuvre\(A\).speed = 99.0"):
+        simulate(enc, too_fast)
+    bare = Vehicle.load("multirotor")
+    bare = replace(bare, autopilot=None)
+    enc_bare = replace(enc, uavs=tuple(replace(u, vehicle=bare) for u in enc.uavs))
+    res_bare = replace(res, encounter=replace(res.encounter, uavs=enc_bare.uavs))
+    with pytest.raises(InvalidInputError, match="'A'.*no \\[autopilot\\]"):
+        simulate(enc_bare, res_bare)
+    ideal = Encounter(tuple(replace(u, vehicle=Vehicle.ideal()) for u in enc.uavs), d_min=enc.d_min)
+    from deconflict_opt import solve
+
+    with pytest.raises(InvalidInputError, match="instantaneous"):
+        simulate(ideal, solve(ideal))
