@@ -10,9 +10,9 @@ Per UAV, with named signals (all SI, angles in radians):
   with the thrust lagging its command by ``thrust_lag`` after a saturation at
   ``[-μ v_p², max_thrust]`` (full reverse thrust *is* the active braking law, zero thrust the passive one).
 - **kinematics** (``course``, ``speed`` → ``x``, ``y``).
-- **tracking errors** (``x``, ``y``, ``x_ref``, ``y_ref``, ``course_ref`` → ``along_err``, ``cross_err``).
 - **heading autopilot** ``r_c = r_ff + k_K wrap(K_ref - K) - k_n e_n`` and **speed autopilot**
-  ``T_c = T_ff + m (k_V (V_ref - V) - k_s e_s)``: two degrees of freedom — the planned turn-rate command
+  ``T_c = T_ff + m (k_V (V_ref - V) - k_s e_s)``, ``e_n`` and ``e_s`` the cross- and along-track position
+  errors (outputs ``cross_err``, ``along_err``; from ``x``, ``y`` and the references): two degrees of freedom — the planned turn-rate command
   and the thrust that makes the plant follow the planned speed (``T_ff = m V̇_ref + μ V_ref²``) are the
   feedforward, the feedback acts only on the deviation from the planned motion (course, speed, and the
   cross- and along-track position errors).
@@ -30,6 +30,7 @@ fastest design speed. The gains are scheduled on the reference speed (a table ov
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, replace
 from functools import lru_cache
@@ -138,15 +139,11 @@ def kinematics():
                        states=["x", "y"], outputs=["x", "y"], name="kinematics")
 
 
-def tracking_errors():
+def track_errors(x: float, y: float, x_ref: float, y_ref: float, course_ref: float) -> tuple[float, float]:
     """Position error along (ahead positive) and across (right positive) the reference course."""
-    def output(t, x, u, params):
-        dx, dy, k = u[0] - u[2], u[1] - u[3], u[4]
-        s, c = math.sin(k), math.cos(k)
-        return [dx * s + dy * c, dx * c - dy * s]
-
-    return _ct().nlsys(None, output, inputs=["x", "y", "x_ref", "y_ref", "course_ref"],
-                       outputs=["along_err", "cross_err"], name="tracking_errors")
+    dx, dy = x - x_ref, y - y_ref
+    s, c = math.sin(course_ref), math.cos(course_ref)
+    return dx * s + dy * c, dx * c - dy * s
 
 
 # ------------------------------------------------------------- controllers
@@ -199,9 +196,17 @@ class ChannelDesign:
     steps: tuple[tuple[float, StepInfo], ...]
 
     def gains_at(self, speed: float) -> tuple[float, float]:
-        """Gains at a speed (linear in the table, held beyond its ends)."""
-        g = np.asarray(self.gains)
-        return float(np.interp(speed, self.speeds, g[:, 0])), float(np.interp(speed, self.speeds, g[:, 1]))
+        """Gains at a speed (linear in the table, held beyond its ends); plain floats: it runs in every
+        evaluation of the closed loop."""
+        v = self.speeds
+        if speed <= v[0]:
+            return self.gains[0]
+        if speed >= v[-1]:
+            return self.gains[-1]
+        i = bisect.bisect_right(v, speed)
+        w = (speed - v[i - 1]) / (v[i] - v[i - 1])
+        (a0, b0), (a1, b1) = self.gains[i - 1], self.gains[i]
+        return a0 + w * (a1 - a0), b0 + w * (b1 - b0)
 
 
 @dataclass(frozen=True)
@@ -213,28 +218,35 @@ class Design:
     speed: ChannelDesign
 
 
+_POSITION = ["x", "y", "x_ref", "y_ref", "course_ref"]
+
+
 def heading_autopilot(design: Design):
-    """``course_ref``, ``rate_ff``, ``speed_ref``, ``course``, ``cross_err`` → ``rate_cmd``."""
+    """``x``, ``y``, ``x_ref``, ``y_ref``, ``course_ref``, ``rate_ff``, ``speed_ref``, ``course`` →
+    ``rate_cmd``, ``cross_err``."""
     ch = design.heading
 
     def output(t, x, u, params):
-        k_course, k_cross = ch.gains_at(u[2])
-        return [u[1] + k_course * _wrap(u[0] - u[3]) - k_cross * u[4]]
+        cross = track_errors(*u[:5])[1]
+        k_course, k_cross = ch.gains_at(u[6])
+        return [u[5] + k_course * _wrap(u[4] - u[7]) - k_cross * cross, cross]
 
-    return _ct().nlsys(None, output, inputs=["course_ref", "rate_ff", "speed_ref", "course", "cross_err"],
-                       outputs=["rate_cmd"], name="heading_autopilot")
+    return _ct().nlsys(None, output, inputs=_POSITION + ["rate_ff", "speed_ref", "course"],
+                       outputs=["rate_cmd", "cross_err"], name="heading_autopilot")
 
 
 def speed_autopilot(design: Design):
-    """``speed_ref``, ``thrust_ff``, ``speed``, ``along_err`` → ``thrust_cmd``."""
+    """``x``, ``y``, ``x_ref``, ``y_ref``, ``course_ref``, ``speed_ref``, ``thrust_ff``, ``speed`` →
+    ``thrust_cmd``, ``along_err``."""
     ch, mass = design.speed, design.vehicle.braking.mass
 
     def output(t, x, u, params):
-        k_speed, k_along = ch.gains_at(u[0])
-        return [u[1] + mass * (k_speed * (u[0] - u[2]) - k_along * u[3])]
+        along = track_errors(*u[:5])[0]
+        k_speed, k_along = ch.gains_at(u[5])
+        return [u[6] + mass * (k_speed * (u[5] - u[7]) - k_along * along), along]
 
-    return _ct().nlsys(None, output, inputs=["speed_ref", "thrust_ff", "speed", "along_err"],
-                       outputs=["thrust_cmd"], name="speed_autopilot")
+    return _ct().nlsys(None, output, inputs=_POSITION + ["speed_ref", "thrust_ff", "speed"],
+                       outputs=["thrust_cmd", "along_err"], name="speed_autopilot")
 
 
 def plant(vehicle: Vehicle):
@@ -250,8 +262,7 @@ def uav_system(design: Design):
     """One UAV in closed loop: inputs :data:`REFERENCES`, outputs :data:`OUTPUTS`."""
     v = design.vehicle
     return _ct().interconnect(
-        [heading_plant(v), speed_plant(v), kinematics(), tracking_errors(), heading_autopilot(design),
-         speed_autopilot(design)],
+        [heading_plant(v), speed_plant(v), kinematics(), heading_autopilot(design), speed_autopilot(design)],
         inputs=list(REFERENCES), outputs=list(OUTPUTS), name=f"uav_{v.name}")
 
 

@@ -35,7 +35,10 @@ SAMPLES_PER_D_MIN = 20
 """Output samples while two UAVs close by d_min at their largest speeds (the minimum between samples
 is then found by a local closest approach)."""
 SAMPLES_PER_LAG = 4
-"""Reference samples per smallest actuator time constant (the references are linear in between)."""
+"""Reference samples per smallest actuator time constant wherever the planned motion curves: during turn
+commands and speed transients, and TAIL_LAGS lags after every switch (the references are interpolated
+linearly; on the straight legs they are exactly linear)."""
+TAIL_LAGS = 12.0
 RTOL, ATOL = 1e-7, 1e-5
 
 
@@ -147,14 +150,15 @@ def simulate(encounter: Encounter, resolution: Resolution) -> ClosedLoopFlight:
         evasion speed the vehicle cannot hold.
     """
     from .autopilot import design
+    from .simulation import fly
 
     _check(encounter, resolution)
     designs = [design(u.vehicle) for u in encounter.uavs]
-    flights = resolution._flights
+    flights = [fly(u, m) for u, m in zip(encounter.uavs, resolution.manoeuvres)]
     slowest = min(-max(p) for d in designs for p in d.heading.poles + d.speed.poles)
     t_end = max(f.horizon for f in flights) + SETTLE_TIME_CONSTANTS / slowest
     switches = [_switches(f, t_end) for f in flights]
-    t = _grid(encounter, t_end, switches)
+    t = _grid(encounter, flights, t_end, switches)
     flown, planned = [], []
     for uav, d, flight, cuts in zip(encounter.uavs, designs, flights, switches):
         ref = _references(flight, t)
@@ -222,34 +226,51 @@ def _switches(flight, t_end: float) -> np.ndarray:
     return times
 
 
-def _grid(encounter, t_end: float, switches) -> np.ndarray:
+def _grid(encounter, flights, t_end: float, switches) -> np.ndarray:
+    """Sample times: SAMPLES_PER_D_MIN, and SAMPLES_PER_LAG wherever the planned motion curves."""
     v_max = max(u.vehicle.max_speed for u in encounter.uavs)
     lag = min(min(u.vehicle.turn_lag, u.vehicle.autopilot.thrust_lag) for u in encounter.uavs)
-    h = min(encounter.d_min / (SAMPLES_PER_D_MIN * 2.0 * v_max), lag / SAMPLES_PER_LAG)
-    base = np.linspace(0.0, t_end, int(math.ceil(t_end / h)) + 1)
-    return np.unique(np.concatenate([base, *switches]))
+    h, fine = encounter.d_min / (SAMPLES_PER_D_MIN * 2.0 * v_max), lag / SAMPLES_PER_LAG
+    parts = [np.linspace(0.0, t_end, int(math.ceil(t_end / h)) + 1), *switches]
+    for flight, cuts in zip(flights, switches):
+        for lo, hi in zip(cuts[:-1], cuts[1:]):
+            rate, law = _phase(flight.cmd, 0.5 * (lo + hi))
+            end = hi if rate or law else min(hi, lo + TAIL_LAGS * lag)  # curved all along, or a lag's tail
+            parts.append(np.arange(lo, end, fine))
+    t = np.unique(np.concatenate(parts))
+    return t[t <= t_end]
 
 
-def _feedforward(cmd, vehicle, t_mid: float, v):
-    """Turn-rate command (rad/s) and thrust (N) of the plan in the segment containing t_mid (speeds v)."""
+def _phase(cmd, t_mid: float) -> tuple[float, str | None]:
+    """The plan's turn-rate command (rad/s) in the segment containing t_mid, and how its speed changes
+    there: "active" / "passive" braking, "ramp" at the acceleration limit, or None (held)."""
     c = cmd
     turn = abs(c.course_change) / c.max_turn_rate if c.course_change else 0.0
     sign = math.copysign(c.max_turn_rate, c.course_change)
     rate = (sign if c.turn_onset <= t_mid < c.turn_onset + turn else 0.0) - \
         (sign if c.exit_time <= t_mid < c.exit_time + turn else 0.0)
-    b = vehicle.braking
-    drag = b.mu * v * np.abs(v)
-    accel = 0.0
     if c.law != "none" and c.speed != c.speed0:
         if c.brake_onset <= t_mid < min(c.exit_time, c.brake_onset + _transient(c, c.speed0, c.speed, c.law)):
-            if c.law == "active":
-                return rate, -b.mu * b.v_p ** 2 + 0.0 * v  # full reverse thrust
-            if c.law == "passive":
-                return rate, 0.0 * v  # idle
-            accel = math.copysign(c.max_accel, c.speed - c.speed0)
-        elif c.exit_time <= t_mid < c.exit_time + _transient(c, c.speed, c.speed0, "ramp"):
-            accel = math.copysign(c.max_accel, c.speed0 - c.speed)
-    return rate, b.mass * accel + drag
+            return rate, c.law if c.law in ("active", "passive") else "ramp"
+        if c.exit_time <= t_mid < c.exit_time + _transient(c, c.speed, c.speed0, "ramp"):
+            return rate, "ramp"
+    return rate, None
+
+
+def _feedforward(cmd, vehicle, t_mid: float, v):
+    """Turn-rate command (rad/s) and thrust (N, at the planned speeds v) of the segment containing t_mid:
+    the thrust that makes the plant follow the planned speed, ``m dV/dt + mu V|V|``."""
+    rate, law = _phase(cmd, t_mid)
+    b = vehicle.braking
+    if law == "active":
+        return rate, np.full_like(v, -b.mu * b.v_p ** 2)  # full reverse thrust
+    if law == "passive":
+        return rate, np.zeros_like(v)  # idle
+    accel = 0.0
+    if law == "ramp":
+        target = cmd.speed if t_mid < cmd.exit_time else cmd.speed0
+        accel = math.copysign(cmd.max_accel, target - (cmd.speed0 if t_mid < cmd.exit_time else cmd.speed))
+    return rate, b.mass * accel + b.mu * v * np.abs(v)
 
 
 def _references(flight, t: np.ndarray) -> np.ndarray:
