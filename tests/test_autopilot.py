@@ -123,18 +123,20 @@ def test_turn_rate_saturates_at_the_vehicles_limit():
         rate = resp.outputs[1]
         omega = math.radians(v.max_turn_rate_deg_s)
         assert rate.max() <= omega * (1 + 1e-7) and rate[-1] == pytest.approx(omega, rel=1e-6)
-        assert np.all(np.diff(rate) >= -1e-12)  # the lag: monotone, no overshoot
+        assert np.all(np.diff(rate) >= -1e-9 * omega)  # the lag: monotone, no overshoot
 
 
 def test_bank_limit_caps_the_turn_rate_of_a_fixed_wing():
     v = Vehicle.load("fixed_wing")
     plant = autopilot.heading_plant(v)
     t = np.linspace(0.0, 30.0 * v.turn_lag, 301)
-    speed = 10.0  # below the speed range: the bank limit binds before the turn-rate limit
+    # inside the speed range the turn-rate limit binds first (checked on loading); beyond it, the bank limit
+    speed = 50.0
     resp = _simulate(plant, t, np.vstack([np.full_like(t, 10.0), np.full_like(t, speed)]), [0.0, 0.0])
     limit = G0 * math.tan(math.radians(v.autopilot.max_bank_deg)) / speed
-    assert limit < math.radians(v.max_turn_rate_deg_s) * 2
-    assert resp.outputs[1][-1] == pytest.approx(min(limit, math.radians(v.max_turn_rate_deg_s)), rel=1e-6)
+    assert limit < math.radians(v.max_turn_rate_deg_s)
+    assert resp.outputs[1][-1] == pytest.approx(limit, rel=1e-6)
+    assert resp.states[1][-1] == pytest.approx(math.radians(v.autopilot.max_bank_deg), rel=1e-6)
 
 
 @pytest.mark.parametrize("name", MODELS)

@@ -126,3 +126,11 @@ def test_bad_input(multirotor):
 
     with pytest.raises(InvalidInputError, match="instantaneous"):
         simulate(ideal, solve(ideal))
+
+
+def test_campaign_flies_speed_manoeuvres_in_every_second_block():
+    from validation.closed_loop import case_encounter
+
+    assert case_encounter(0).uavs[0].can_turn and case_encounter(5).uavs[0].can_turn
+    assert not case_encounter(6).uavs[0].can_turn and not case_encounter(11).uavs[0].can_turn
+    assert {case_encounter(s).uavs[0].vehicle.name for s in range(6, 12)} == {"paper", "multirotor", "fixed_wing"}
