@@ -117,6 +117,25 @@ def summary(cases: list[Case]) -> str:
     return "\n".join(lines)
 
 
+def design_table() -> str:
+    """Per vehicle model and channel: pole factor, damping, poles, and step_info of the saturated steps."""
+    from deconflict_opt import Vehicle, available_models
+    from deconflict_opt.autopilot import OVERSHOOT_TOL, design
+
+    lines = [f"autopilot designs (track-offset steps of design_step m; overshoot tolerance {OVERSHOOT_TOL} %)",
+             f"{'model':<11} {'channel':<8} {'factor':>6} {'damping':>7} {'slowest pole 1/s':>16} {'step m':>6} "
+             f"{'V m/s':>6} {'rise s':>7} {'settle s':>8} {'overshoot %':>11}"]
+    for name in available_models():
+        d = design(Vehicle.load(name))
+        for ch in (d.heading, d.speed):
+            for speed, info in ch.steps:
+                slowest = max(ch.poles[list(ch.speeds).index(speed)])
+                lines.append(f"{name:<11} {ch.name:<8} {ch.factor:>6.2f} {ch.damping:>7.3f} {slowest:>16.4f} "
+                             f"{d.vehicle.autopilot.design_step:>6g} {speed:>6.2f} {info.rise_time:>7.2f} "
+                             f"{info.settling_time:>8.2f} {info.overshoot:>11.2e}")
+    return "\n".join(lines)
+
+
 def write_csv(cases: list[Case], path) -> None:
     import csv
 
@@ -140,6 +159,7 @@ def main(argv=None) -> int:
     cases = campaign(args.count, args.workers, args.first_seed)
     if args.out:
         write_csv(cases, args.out)
+    print(design_table())
     print(summary(cases))
     bad = [c for c in cases if c.failed]
     for c in bad[:20]:
