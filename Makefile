@@ -23,11 +23,12 @@ bench: $(STAMP)  ## the benchmarks; figures go to benchmarks/results/
 	$(PY) -m benchmarks.optimiser
 	$(PY) -m benchmarks.dynamic
 
-validate: $(STAMP)  ## the validation campaigns: the paper's table, the circle problem, the dynamic model
+validate: $(STAMP)  ## the validation campaigns: the paper's table, the circle problem, the dynamic model, the closed loop
 	$(PY) -m validation.paper
 	$(PY) -m validation.circle
 	$(PY) -m validation.column --plot validation/figures
 	$(PY) -m validation.dynamic --count 1000 --workers 2 --out validation/results/dynamic.csv
+	$(PY) -m validation.closed_loop --count 500 --workers 2 --out validation/results/closed_loop.csv
 
 clean:
 	rm -rf $(VENV) build *.egg-info
