@@ -57,7 +57,6 @@ DESIGN_RTOL, DESIGN_ATOL = 1e-7, 1e-6
 STEP_TIME_CONSTANTS = 15.0
 """Length of a design step response, in slowest closed-loop time constants."""
 
-HEADING_SIGNALS = ("rate_cmd", "speed")
 REFERENCES = ("x_ref", "y_ref", "course_ref", "rate_ff", "speed_ref", "thrust_ff")
 """Inputs of :func:`uav_system`: the planned motion and its feedforward commands."""
 OUTPUTS = ("x", "y", "course", "turn_rate", "speed", "thrust", "along_err", "cross_err")
@@ -112,7 +111,7 @@ def heading_plant(vehicle: Vehicle):
             return [x[0], G0 * math.tan(x[1]) / max(u[1], 1e-3)]
 
         states = ("course", "bank")
-    return _ct().nlsys(update, output, inputs=list(HEADING_SIGNALS), states=list(states),
+    return _ct().nlsys(update, output, inputs=["rate_cmd", "speed"], states=list(states),
                        outputs=["course", "turn_rate"], name="heading_plant")
 
 
@@ -340,7 +339,9 @@ def step_response(design: Design, channel: str, speed: float, step: float | None
 
     Returns ``(t, y)``: the position (m) moving from 0 to ``step``."""
     ct, v = _ct(), design.vehicle
-    step = v.autopilot.design_step if step is None else step
+    if channel not in ("heading", "speed"):
+        raise InvalidInputError(f"channel must be 'heading' or 'speed', got {channel!r}")
+    step = v.autopilot.design_step if step is None else _checks.real("step", step)
     sys = uav_system(design)
     slowest = min(-max(p) for p in design.heading.poles + design.speed.poles)
     t = np.linspace(0.0, duration or STEP_TIME_CONSTANTS / slowest, 1001)

@@ -159,6 +159,8 @@ def test_design_refuses_vehicles_without_autopilot():
         autopilot.design("paper")
     with pytest.raises(InvalidInputError, match="speed"):
         autopilot.linearise(Vehicle.load("paper"), -1.0)
+    with pytest.raises(InvalidInputError, match="channel"):
+        autopilot.step_response(autopilot.design(Vehicle.load("multirotor")), "roll", 5.0)
 
 
 # ------------------------------------------------------------- model files
