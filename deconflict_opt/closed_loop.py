@@ -80,6 +80,8 @@ class ClosedLoopFlight:
         Per UAV.
     violations : tuple of str
         Flown speeds outside the vehicle's range.
+    zone_clearances : tuple of PairSeparation
+        Per keep-out zone and UAV (``second`` is the zone's name), the smallest flown distance to its centre.
     """
 
     encounter: Encounter
@@ -89,6 +91,7 @@ class ClosedLoopFlight:
     separations: tuple[PairSeparation, ...]
     drift: tuple[Drift, ...]
     violations: tuple[str, ...]
+    zone_clearances: tuple[PairSeparation, ...] = ()
 
     @property
     def min_separation(self) -> float:
@@ -167,10 +170,11 @@ def simulate(encounter: Encounter, resolution: Resolution) -> ClosedLoopFlight:
     flown_tr = _trajectory(t, [f[:4] for f in flown])
     planned_tr = _trajectory(t, [(r[0], r[1], r[2], r[4]) for r in planned])
     names = [u.name for u in encounter.uavs]
-    seps = tuple(_closest(names, flown_tr, a, b) for a in range(len(names)) for b in range(a + 1, len(names)))
+    seps = tuple(_pair(names, flown_tr, a, b) for a in range(len(names)) for b in range(a + 1, len(names)))
+    zones = tuple(_zone(name, flown_tr, i, z) for z in encounter.zones for i, name in enumerate(names))
     drift = tuple(_drift(name, flown_tr, planned_tr, i) for i, name in enumerate(names))
     return ClosedLoopFlight(encounter, resolution, flown_tr, planned_tr, seps, drift,
-                            _speed_violations(encounter, flown_tr))
+                            _speed_violations(encounter, flown_tr), zones)
 
 
 # ------------------------------------------------------------------ helpers
@@ -310,23 +314,34 @@ def _trajectory(t, rows) -> Trajectory:
     return Trajectory(t, x, y, np.degrees(k) % 360.0, v)
 
 
-def _closest(names, tr: Trajectory, a: int, b: int) -> PairSeparation:
-    """Smallest distance of a pair: the best sample, refined by the local closest approach of the motion
-    at that sample, and the straight flight after the last sample."""
-    rx, ry = tr.x[b] - tr.x[a], tr.y[b] - tr.y[a]
-    k = np.radians(tr.course_deg)
-    ux = tr.speed[b] * np.sin(k[b]) - tr.speed[a] * np.sin(k[a])
-    uy = tr.speed[b] * np.cos(k[b]) - tr.speed[a] * np.cos(k[a])
+def _velocity(tr: Trajectory, i: int) -> tuple[np.ndarray, np.ndarray]:
+    k = np.radians(tr.course_deg[i])
+    return tr.speed[i] * np.sin(k), tr.speed[i] * np.cos(k)
+
+
+def _closest(t, rx, ry, ux, uy) -> tuple[float, float]:
+    """Smallest |r| of a relative motion sampled at t (velocity u): the best sample, refined by the local
+    closest approach of the motion at that sample, and the straight flight after the last sample."""
     d = np.hypot(rx, ry)
-    best = []
     i = int(np.argmin(d))
-    h = tr.t[min(i + 1, tr.t.size - 1)] - tr.t[max(i - 1, 0)]
-    for idx, lo, hi in ((i, -h, h), (tr.t.size - 1, 0.0, math.inf)):
+    best = [(float(d[i]), float(t[i]))]
+    h = t[min(i + 1, t.size - 1)] - t[max(i - 1, 0)]
+    for idx, lo, hi in ((i, -h, h), (t.size - 1, 0.0, math.inf)):
         uu = ux[idx] ** 2 + uy[idx] ** 2
         s = min(max(-(rx[idx] * ux[idx] + ry[idx] * uy[idx]) / uu, lo), hi) if uu > 0 else 0.0
-        best.append((math.hypot(rx[idx] + ux[idx] * s, ry[idx] + uy[idx] * s), tr.t[idx] + s))
-    dist, when = min(best + [(float(d[i]), float(tr.t[i]))])
-    return PairSeparation(names[a], names[b], float(dist), float(when))
+        best.append((math.hypot(rx[idx] + ux[idx] * s, ry[idx] + uy[idx] * s), float(t[idx] + s)))
+    return min(best)
+
+
+def _pair(names, tr: Trajectory, a: int, b: int) -> PairSeparation:
+    (uax, uay), (ubx, uby) = _velocity(tr, a), _velocity(tr, b)
+    dist, when = _closest(tr.t, tr.x[b] - tr.x[a], tr.y[b] - tr.y[a], ubx - uax, uby - uay)
+    return PairSeparation(names[a], names[b], dist, when)
+
+
+def _zone(name, tr: Trajectory, i: int, zone) -> PairSeparation:
+    dist, when = _closest(tr.t, tr.x[i] - zone.x, tr.y[i] - zone.y, *_velocity(tr, i))
+    return PairSeparation(name, zone.name, dist, when)
 
 
 def _drift(name, flown: Trajectory, planned: Trajectory, i: int) -> Drift:

@@ -134,3 +134,19 @@ def test_campaign_flies_speed_manoeuvres_in_every_second_block():
     assert case_encounter(0).uavs[0].can_turn and case_encounter(5).uavs[0].can_turn
     assert not case_encounter(6).uavs[0].can_turn and not case_encounter(11).uavs[0].can_turn
     assert {case_encounter(s).uavs[0].vehicle.name for s in range(6, 12)} == {"paper", "multirotor", "fixed_wing"}
+
+
+def test_keep_out_zone_clearance_is_flown_and_measured():
+    from deconflict_opt import KeepOutZone
+
+    base = crossing(Vehicle.load("multirotor"), 20.0, 10.0, 30.0)
+    zone = KeepOutZone("Z", 40.0, -150.0, 15.0)  # beside A's track before the crossing
+    enc = replace(base, hazards=(zone,))
+    res = plan(enc)
+    assert res.status is Status.OPTIMAL
+    flight = simulate(enc, res)
+    assert [(c.first, c.second) for c in flight.zone_clearances] == [("A", "Z"), ("B", "Z")]
+    a = flight.zone_clearances[0]
+    d = np.hypot(flight.flown.x[0] - zone.x, flight.flown.y[0] - zone.y)
+    assert a.distance <= d.min() + 1e-12 and a.distance == pytest.approx(40.0, abs=0.5)  # A flies north at x = 0
+    assert all(c.distance >= zone.radius * TARGET for c in flight.zone_clearances)
