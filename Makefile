@@ -12,8 +12,8 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e ".[dev]"
 	touch $(STAMP)
 
-run: $(STAMP)  ## the main job: resolve the paper's Figure 7 encounter analytically
-	$(VENV)/bin/deconflict example fig7
+run: $(STAMP)  ## the main job: solve the paper's three-UAV example with the optimiser, figures to figures/
+	$(VENV)/bin/deconflict solve examples/three_uav.toml --plot figures
 
 test: $(STAMP)  ## the whole test suite
 	$(PY) -m pytest
@@ -22,6 +22,7 @@ bench: $(STAMP)  ## the benchmarks; figures go to benchmarks/results/
 	$(PY) -m benchmarks.analytic
 	$(PY) -m benchmarks.optimiser
 	$(PY) -m benchmarks.dynamic
+	$(PY) -m benchmarks.study
 
 validate: $(STAMP)  ## the validation campaigns: the paper's table, the circle problem, the dynamic model, the closed loop
 	$(PY) -m validation.paper

@@ -245,14 +245,23 @@ def _read_model(path) -> Vehicle:
     header, params = data.get("vehicle"), data.get("parameters")
     if not isinstance(header, dict) or not isinstance(params, dict):
         raise ModelFileError(f"{where}: needs a [vehicle] table and a [parameters] table")
+    unknown = set(data) - {"vehicle", "parameters", "autopilot"}
+    if unknown:
+        raise ModelFileError(f"{where}: unknown table(s) {sorted(unknown)}")
+    return vehicle_from_tables(where, header, params, data.get("autopilot"))
+
+
+def vehicle_from_tables(where: str, header: dict, params: dict, autopilot: dict | None = None) -> Vehicle:
+    """A vehicle from the tables of a model file (also written inline in encounter files).
+
+    ``where`` prefixes every error message (the file and the table); ``autopilot`` is the optional
+    ``[autopilot]`` table.
+    """
     values = {key: _parameter(where, key, params.get(key), _UNITS[key][0])
               for key in _UNITS if key in params or _UNITS[key][1]}
     unknown = set(params) - set(_UNITS)
     if unknown:
         raise ModelFileError(f"{where}: unknown parameter(s) {sorted(unknown)}")
-    unknown = set(data) - {"vehicle", "parameters", "autopilot"}
-    if unknown:
-        raise ModelFileError(f"{where}: unknown table(s) {sorted(unknown)}")
     braking_keys = ("mass", "mu", "v_p")
     present = [k for k in braking_keys if k in values]
     if present and len(present) != 3:
@@ -260,17 +269,16 @@ def _read_model(path) -> Vehicle:
     try:
         braking = Braking(*(values[k] for k in braking_keys)) if present else None
         return Vehicle(
-            name=_checks.text(f"{where}: vehicle.name", header.get("name")),
+            name=_checks.text("vehicle.name", header.get("name")),
             min_speed=values["min_speed"], max_speed=values["max_speed"],
             max_turn_rate_deg_s=values["max_turn_rate"], turn_lag=values["turn_lag"],
-            braking=braking, max_accel=values["max_accel"], autopilot=_read_autopilot(where, data),
+            braking=braking, max_accel=values["max_accel"], autopilot=_read_autopilot(where, autopilot),
         )
     except (ValueError, TypeError) as exc:
         raise ModelFileError(f"{where}: {exc}") from exc
 
 
-def _read_autopilot(where: str, data: dict) -> Autopilot | None:
-    table = data.get("autopilot")
+def _read_autopilot(where: str, table: object) -> Autopilot | None:
     if table is None:
         return None
     if not isinstance(table, dict):
