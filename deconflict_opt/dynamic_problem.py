@@ -126,8 +126,9 @@ class DynamicModel:
         sigma = np.where(np.asarray(theta) < 0.0, -1.0, 1.0)
         uav = dict(self.uav, sigma=sigma)
         bounds = np.array([self._bounds(i, name, theta, speed, sigma, laws) for i, name in structure.variables])
-        scale = np.array([1.0 if name == "theta" else self.uav["vbar"][i] if name == "v_e" else self.time_scale
-                          for i, name in structure.variables])
+        # (a hovering UAV that may only brake has V̄ = 0: its speed, fixed at 0, is scaled by 1 m/s)
+        scale = np.array([1.0 if name == "theta" else (self.uav["vbar"][i] or 1.0) if name == "v_e"
+                          else self.time_scale for i, name in structure.variables])
         lbx, ubx = bounds[:, 0] / scale, bounds[:, 1] / scale
         x0 = np.clip(bounds[:, 2] / scale, lbx, ubx)
         windows = tuple(tuple(b[:2]) for b, (_, name) in zip(bounds, structure.variables) if name == "theta")

@@ -363,7 +363,9 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     if problem.separated(course0, speed0):
         return _resolution(problem, Status.NO_CONFLICT, "every pair and zone keeps its distance on the programme", course0,
                            speed0, 0.0, stats0, ())
-    if problem.structure.n_vars == 0:
+    free = [turn or (change and hi > lo) for turn, change, lo, hi in
+            zip(problem.structure.turn, problem.structure.speed, problem.speed_lo, problem.speed_hi)]
+    if not any(free):  # (a hovering UAV that may only brake has nothing to change either)
         return _resolution(problem, Status.INFEASIBLE, "no UAV may turn or change speed", course0, speed0, 0.0,
                            stats0, ())
     boxed = [name for name, turn, w in zip(problem.names, problem.structure.turn, problem.windows) if turn and not w]

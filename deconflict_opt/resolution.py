@@ -275,7 +275,8 @@ class Resolution:
         out = []
         for u, v in zip(self.encounter.uavs, speeds):
             lo, hi = u.vehicle.min_speed, u.vehicle.max_speed
-            if v.min() < lo * (1 - 1e-9) - 1e-12 or v.max() > hi * (1 + 1e-9):
+            tol = 1e-9 * max(hi if math.isfinite(hi) else u.speed, 1.0)  # the ODE's rounding, not a violation
+            if v.min() < lo - tol or v.max() > hi + tol:
                 out.append(f"{u.name}: flown speed between {v.min():.6g} and {v.max():.6g} m/s, outside the "
                            f"vehicle's [{lo:.6g}, {hi:.6g}]")
         return out

@@ -189,6 +189,8 @@ _MULTIROTOR = dc.Vehicle.load("multirotor")
 @example([(0, 0, 90, 10, True, True), (0, 10, 90, 10, True, True)], "ipopt")        # parallel, too close
 @example([(0, 0, 90, 10, True, True), (-100, 30, 90, 10, True, True)], "sqp")       # zero relative speed
 @example([(0, 0, 90, 0, True, True), (100, 0, 270, 8, False, True)], "ipopt")       # hovering, speed only
+@example([(0, 0, 0, 0, False, True), (0, -21, 0, 1, False, False)], "ipopt")       # hovering, may only brake
+@example([(0, 0, 0, 5e-324, False, True), (0, -22, 0, 1, True, False)], "ipopt")   # all but hovering, overtaken
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 def test_random_dynamic_encounters_never_raise_and_optimal_verifies(states, method):
     uavs = tuple(dc.UAV(f"U{i}", x, y, k, v, _MULTIROTOR, t, s) for i, (x, y, k, v, t, s) in enumerate(states))
