@@ -246,7 +246,9 @@ def _run_dask(study, tasks, scheduler, client, **_):
     own = client is None
     client = distributed.Client(scheduler) if own else client
     try:
-        shared = client.scatter(study, broadcast=True)
+        # a key of its own (hash=False): the content-hashed key is shared with any other client that
+        # scattered the same study, and its release by that client loses this run's tasks' data
+        shared = client.scatter(study, broadcast=True, hash=False)
         futures = {client.submit(solve_chunk, shared, start, values, pure=False): j for j, start, values in tasks}
         for future in distributed.as_completed(futures):
             yield futures[future], future.result()
