@@ -119,6 +119,7 @@ class DynamicNLP(CompiledNLP):
         sep = []
         closest = [[(ca.norm_2(self._legs(motions, par, row_par[q], a, b, 0.0, None)[0]), 0.0)]
                    for q, (a, b) in enumerate(rows)]  # the plan's closest approach per row: candidates
+        sampled = [[] for _ in rows]  # ... and the window samples alone
         for window, phase in (((0.0, t1), "entry"), ((x_lo, t2), "exit")):
             lo, hi = window
             h = (hi - lo) / s.samples
@@ -129,6 +130,7 @@ class DynamicNLP(CompiledNLP):
                     r = (at[b] if b >= 0 else ca.vertcat(row_par[q]["zx"], row_par[q]["zy"])) - at[a]
                     sep.append(self._sampled(r, par, row_par[q], a, b, h))
                     closest[q].append((ca.norm_2(r), t))
+                    sampled[q].append((ca.norm_2(r), t))
             start, end = (t1, x_lo) if phase == "entry" else (t2, None)
             for q, (a, b) in enumerate(rows):
                 r, w = self._legs(motions, par, row_par[q], a, b, start, phase)
@@ -142,10 +144,13 @@ class DynamicNLP(CompiledNLP):
                   ca.vertcat(*[m.evasion_start for m in moving]),
                   ca.vertcat(*[m.vel_e for m in moving])]
         nearest = [_nearest(c) for c in closest]
-        report += [ca.vertcat(*[d for d, _ in nearest]), ca.vertcat(*[t for _, t in nearest])]
+        report += [ca.vertcat(*[d for d, _ in nearest]), ca.vertcat(*[t for _, t in nearest]),
+                   ca.horzcat(*[ca.vertcat(*[d for d, _ in c]) for c in sampled]).T,
+                   ca.horzcat(*[ca.vertcat(*[t for _, t in c]) for c in sampled]).T]
         self.report = ca.Function("report", [x, p], report, ["x", "p"],
                                   ["time_loss", "offset", "entry_end", "exit_end", "evasion_start",
-                                   "evasion_velocity", "closest_distance", "closest_time"])
+                                   "evasion_velocity", "closest_distance", "closest_time", "sample_distance",
+                                   "sample_time"])
         # the plan's positions at POSITION_TIMES times (entry motion until the exit window, exit motion
         # from it): one function of a vector of times, so that the t-independent integrals are shared
         times = ca.SX.sym("t", POSITION_TIMES)

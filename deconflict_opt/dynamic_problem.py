@@ -30,6 +30,13 @@ time before which no pair can close to d (their bound in the NLP is that whole t
 CLOSEST_GRID = POSITION_TIMES
 ZOOMS = 2
 """Points of each grid, and grids, searching one sample step either side of each row's closest candidate."""
+def _lowest_minima(values, times, count: int = 2):
+    """Times of the ``count`` lowest local minima of a sampled function (its ends included)."""
+    padded = np.concatenate([[np.inf], values, [np.inf]])
+    local = np.flatnonzero((padded[1:-1] <= padded[:-2]) & (padded[1:-1] <= padded[2:]))
+    return times[local[np.argsort(values[local])[:count]]]
+
+
 LAW_NAMES = {"hold": "none", "active": "active", "passive": "passive", "ramp_down": "decel", "ramp_up": "accel"}
 """Speed law -> the ``Manoeuvre.braking`` label."""
 
@@ -222,69 +229,46 @@ class DynamicModel:
         out["closest"] = (np.array(report["closest_distance"]).ravel(),  # per row: the report's candidates
                           np.array(report["closest_time"]).ravel())
         out["x"] = x
+        out["samples"] = (np.atleast_2d(np.array(report["sample_distance"])),  # (row, sample)
+                          np.atleast_2d(np.array(report["sample_time"])))
         return out
 
     def closest(self, setup: SolveSetup, motion: dict) -> tuple[np.ndarray, np.ndarray]:
-        """Each row's closest approach in the plan: one sample step either side of the report's best
-        candidate (a window sample or a straight leg's exact closest point) searched by two grids and a
-        parabolic step. A pair that is not binding may pass closest between samples, where the report
-        alone was up to 3e-4 of d_min too far; a second local minimum elsewhere, below the best
-        candidate, is not looked for."""
+        """Each row's closest approach in the plan: the report's candidates (the window samples and the
+        straight legs' exact closest points), and one sample step either side of each of the row's
+        two lowest local minima among its samples, searched by two grids and a parabolic step (a pair
+        that is not binding may pass closest between samples, where the samples alone were up to 3e-4
+        of d_min too far; a pair may dip twice, as when one UAV turns back)."""
         nlp, x = setup.nlp, motion["x"]
         distance, when = (a.copy() for a in motion["closest"])
-        t1, x_lo, t2 = x[-3:] * setup.scale[-3:]
-        step = max(t1, t2 - x_lo) / nlp.structure.samples
+        sample_d, sample_t = motion["samples"]
+        step = np.max(np.diff(sample_t, axis=1), initial=0.0)
         if not step > 0.0:
             return distance, when
         zones = np.vstack([self.rows["zx"], self.rows["zy"]])
         rows = nlp.structure.rows
+        for q, (a, b) in enumerate(rows):
+            for centre in _lowest_minima(sample_d[q], sample_t[q]):
+                d, t = self._zoom(nlp, setup, x, a, b, zones[:, [q]], centre, step)
+                if d < distance[q]:
+                    distance[q], when[q] = d, t
+        return distance, when
 
-        def gaps(grid):  # each row's distance at its own grid's times (row, point)
-            out = np.empty(grid.shape)
-            for q, (a, b) in enumerate(rows):
-                pos = np.array(nlp.positions(x, setup.p, grid[q])).reshape(2, POSITION_TIMES, -1)
-                other = pos[:, :, b] if b >= 0 else zones[:, [q]]
-                out[q] = np.hypot(*(other - pos[:, :, a]))
-            return out
+    @staticmethod
+    def _zoom(nlp, setup, x, a, b, zone, centre, step):
+        """Smallest distance of UAVs a and b (or a and the zone) within one step of ``centre``."""
+        def gap(t):
+            pos = np.array(nlp.positions(x, setup.p, t)).reshape(2, POSITION_TIMES, -1)
+            return np.hypot(*((pos[:, :, b] if b >= 0 else zone) - pos[:, :, a]))
 
-        lo, hi = np.maximum(when - step, 0.0), when + step
+        lo, hi = max(centre - step, 0.0), centre + step
         for _ in range(ZOOMS):
-            grid = np.linspace(lo, hi, CLOSEST_GRID).T
-            values = gaps(grid)
-            k = np.clip(np.argmin(values, axis=1), 1, CLOSEST_GRID - 2)
-            at = np.arange(len(rows))
-            lo, hi = grid[at, k - 1], grid[at, k + 1]
-        f0, f1, f2 = (values[at, k + j] for j in (-1, 0, 1))  # the vertex of the parabola through them
-        h = (hi - lo) / 2.0
-        curvature = f0 - 2.0 * f1 + f2
-        vertex = grid[at, k] + np.where(curvature > 0.0, 0.5 * h * (f0 - f2) / np.where(curvature > 0, curvature, 1.0),
-                                        0.0)
-        candidates = np.concatenate([grid, vertex[:, None]], axis=1)
-        values = np.concatenate([values, gaps(np.repeat(vertex[:, None], CLOSEST_GRID, axis=1))[:, :1]], axis=1)
-        best = np.argmin(values, axis=1)
-        better = values[at, best] < distance
-        distance[better], when[better] = values[at, best][better], candidates[at, best][better]
-        return distance, when
-        zones = np.vstack([self.rows["zx"], self.rows["zy"]])
-        rows = nlp.structure.rows
-
-        def gaps(grid):  # each row's distance at its own grid's times
-            t = grid.ravel()
-            # (2, UAV) per time, side by side -> (coordinate, UAV, row, point)
-            pos = np.array(nlp.positions.map(t.size)(x, setup.p, t[None, :])).reshape(2, t.size, -1)
-            pos = pos.transpose(0, 2, 1).reshape(2, -1, *grid.shape)
-            return np.array([np.hypot(*((pos[:, b, q] if b >= 0 else zones[:, [q]]) - pos[:, a, q]))
-                             for q, (a, b) in enumerate(rows)])
-
-        lo, hi = np.zeros(len(rows)), np.full(len(rows), t2)
-        for _ in range(ZOOMS):  # each row's bracket shrinks to 2 of its grid's steps
-            grid = np.linspace(lo, hi, CLOSEST_GRID).T  # (row, point)
-            values = gaps(grid)
-            for q in range(len(rows)):
-                k = int(np.argmin(values[q]))
-                if values[q, k] < distance[q]:
-                    distance[q], when[q] = values[q, k], grid[q, k]
-                step = (hi[q] - lo[q]) / (CLOSEST_GRID - 1)
-                lo[q], hi[q] = max(grid[q, k] - step, 0.0), min(grid[q, k] + step, t2)
-        return distance, when
-
+            grid = np.linspace(lo, hi, CLOSEST_GRID)
+            values = gap(grid)
+            k = int(np.clip(np.argmin(values), 1, CLOSEST_GRID - 2))
+            lo, hi = grid[k - 1], grid[k + 1]
+        f0, f1, f2 = values[k - 1:k + 2]
+        curvature = f0 - 2.0 * f1 + f2  # the vertex of the parabola through the three lowest points
+        vertex = grid[k] + (0.5 * (grid[k + 1] - grid[k]) * (f0 - f2) / curvature if curvature > 0.0 else 0.0)
+        at_vertex = gap(np.full(CLOSEST_GRID, vertex))[0]
+        return (at_vertex, vertex) if at_vertex < values[k] else (values[k], grid[k])

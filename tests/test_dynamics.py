@@ -239,12 +239,16 @@ def test_replanning_needs_a_resolution(fig7):
         dc.solve(fig7, warm_start={"UAV1": (50.0, 7.7)}, keep_choice=True)
 
 
-@pytest.mark.parametrize("seed", [5, 11])
-def test_planned_separation_of_every_pair_is_the_flown_one(seed):
-    """Binding or not, each pair's planned closest approach (distance and time) is the ODE flight's."""
+@pytest.mark.parametrize("case", [5, 11, "three_uav"])
+def test_planned_separation_of_every_pair_is_the_flown_one(case):
+    """Binding or not, each pair's planned closest approach (distance and time) is the ODE flight's
+    (in the three-UAV example UAV1 and UAV3 dip twice, the first time between samples)."""
+    from pathlib import Path
+
     from validation.dynamic import encounter
 
-    enc = encounter(seed)
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    enc = dc.load_encounter(examples / "three_uav.toml") if case == "three_uav" else encounter(case)
     res = dc.solve(enc)
     assert res.status is dc.Status.OPTIMAL
     flown = res.verify().separations
