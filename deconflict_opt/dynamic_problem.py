@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from .dynamic_formulation import POSITION_TIMES, UAV_PARAMETERS, DynamicStructure, dynamic_nlp_for
+from .dynamic_formulation import POSITION_TIMES, UAV_PARAMETERS, DynamicStructure, dip_margin, dynamic_nlp_for
 from .dynamics import PASSIVE_FLOOR, SETTLE_LAGS, MotionKind, transient_duration
 from .errors import InvalidInputError
 from .formulation import SolveSetup
@@ -30,11 +30,11 @@ time before which no pair can close to d (their bound in the NLP is that whole t
 CLOSEST_GRID = POSITION_TIMES
 ZOOMS = 2
 """Points of each grid, and grids, searching one sample step either side of each row's closest candidate."""
-def _lowest_minima(values, times, count: int = 2):
-    """Times of the ``count`` lowest local minima of a sampled function (its ends included)."""
+def _lowest_minima(values, count: int = 2):
+    """Indices of the ``count`` lowest local minima of a sampled function (its ends included), lowest first."""
     padded = np.concatenate([[np.inf], values, [np.inf]])
     local = np.flatnonzero((padded[1:-1] <= padded[:-2]) & (padded[1:-1] <= padded[2:]))
-    return times[local[np.argsort(values[local])[:count]]]
+    return local[np.argsort(values[local])[:count]]
 
 
 LAW_NAMES = {"hold": "none", "active": "active", "passive": "passive", "ramp_down": "decel", "ramp_up": "accel"}
@@ -238,7 +238,8 @@ class DynamicModel:
         straight legs' exact closest points), and one sample step either side of each of the row's
         two lowest local minima among its samples, searched by two grids and a parabolic step (a pair
         that is not binding may pass closest between samples, where the samples alone were up to 3e-4
-        of d_min too far; a pair may dip twice, as when one UAV turns back)."""
+        of d_min too far; a pair may dip twice, as when one UAV turns back). A minimum whose samples,
+        less the dip bound, stay above the best distance found is skipped: it cannot be lower."""
         nlp, x = setup.nlp, motion["x"]
         distance, when = (a.copy() for a in motion["closest"])
         sample_d, sample_t = motion["samples"]
@@ -248,8 +249,14 @@ class DynamicModel:
         zones = np.vstack([self.rows["zx"], self.rows["zy"]])
         rows = nlp.structure.rows
         for q, (a, b) in enumerate(rows):
-            for centre in _lowest_minima(sample_d[q], sample_t[q]):
-                d, t = self._zoom(nlp, setup, x, a, b, zones[:, [q]], centre, step)
+            vbar, abar = (self.uav[key][a] + (self.uav[key][b] if b >= 0 else 0.0) for key in ("vbar", "abar"))
+            for k in _lowest_minima(sample_d[q]):
+                # the dip lemma bounds how far below its samples the distance can fall: a minimum
+                # whose bound cannot beat the best so far is not searched
+                f = sample_d[q, max(k - 1, 0):k + 2] ** 2
+                if sample_d[q, k] ** 2 - dip_margin(f.max(), vbar, abar, step) >= distance[q] ** 2:
+                    continue
+                d, t = self._zoom(nlp, setup, x, a, b, zones[:, [q]], sample_t[q, k], step)
                 if d < distance[q]:
                     distance[q], when[q] = d, t
         return distance, when
