@@ -12,18 +12,16 @@ braking laws) are flown as well as turns. Each is planned with :func:`deconflict
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from deconflict_opt import Status
 from deconflict_opt.closed_loop import plan, simulate
-from validation.dynamic import _progress, encounter
+from validation.dynamic import arguments, encounter, run_seeds, write_rows
 
 TARGET = 1.0 - 1e-3
 """Realised minimum separation over d_min that every flown case must keep."""
@@ -75,18 +73,7 @@ def run(seed: int) -> Case:
 
 
 def campaign(count: int, workers: int = 1, first_seed: int = 0) -> list[Case]:
-    seeds = range(first_seed, first_seed + count)
-    cases = []
-    if workers <= 1:
-        for s in seeds:
-            cases.append(run(s))
-            _progress(len(cases), count)
-        return cases
-    with ProcessPoolExecutor(workers) as pool:
-        for case in pool.map(run, seeds, chunksize=2):
-            cases.append(case)
-            _progress(len(cases), count)
-    return cases
+    return run_seeds(run, count, workers, first_seed, chunksize=2)
 
 
 def summary(cases: list[Case]) -> str:
@@ -137,25 +124,15 @@ def design_table() -> str:
 
 
 def write_csv(cases: list[Case], path) -> None:
-    import csv
-
-    with open(path, "w", newline="") as out:
-        w = csv.writer(out)
-        w.writerow(["seed", "model", "n", "speed_only", "status", "planned_over_dmin", "flown_over_dmin",
-                    "max_drift_m", "max_course_err_deg", "max_speed_err", "speed_violations", "solve_s", "fly_s"])
-        for c in cases:
-            w.writerow([c.seed, c.model, c.n, int(c.speed_only), c.status.value, f"{c.planned:.9f}",
-                        f"{c.flown:.9f}", f"{c.drift:.6f}", f"{c.course_err_deg:.6f}", f"{c.speed_err:.6f}",
-                        c.violations, f"{c.solve_s:.3f}", f"{c.fly_s:.3f}"])
+    write_rows(path, ["seed", "model", "n", "speed_only", "status", "planned_over_dmin", "flown_over_dmin",
+                      "max_drift_m", "max_course_err_deg", "max_speed_err", "speed_violations", "solve_s", "fly_s"],
+               ([c.seed, c.model, c.n, int(c.speed_only), c.status.value, f"{c.planned:.9f}", f"{c.flown:.9f}",
+                 f"{c.drift:.6f}", f"{c.course_err_deg:.6f}", f"{c.speed_err:.6f}", c.violations,
+                 f"{c.solve_s:.3f}", f"{c.fly_s:.3f}"] for c in cases))
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--count", type=int, default=60)
-    parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--first-seed", type=int, default=0)
-    parser.add_argument("--out", default=None, help="CSV file of the cases")
-    args = parser.parse_args(argv)
+    args = arguments(__doc__, argv)
     cases = campaign(args.count, args.workers, args.first_seed)
     if args.out:
         write_csv(cases, args.out)

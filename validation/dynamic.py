@@ -118,19 +118,45 @@ def run(seed: int) -> Case:
 
 
 def campaign(count: int, workers: int = 1, first_seed: int = 0) -> list[Case]:
+    return run_seeds(run, count, workers, first_seed)
+
+
+def run_seeds(run_one, count: int, workers: int = 1, first_seed: int = 0, chunksize: int = 4) -> list:
+    """``run_one(seed)`` for ``count`` seeds from ``first_seed``, in this process or a pool, in seed order
+    (``run_one`` a module-level function, for the pool), with a progress bar."""
     seeds = range(first_seed, first_seed + count)
-    if workers <= 1:
+
+    def collect(results) -> list:
         cases = []
-        for k, s in enumerate(seeds):
-            cases.append(run(s))
-            _progress(k + 1, count)
-        return cases
-    with ProcessPoolExecutor(workers) as pool:
-        cases = []
-        for k, case in enumerate(pool.map(run, seeds, chunksize=4)):
+        for case in results:
             cases.append(case)
-            _progress(k + 1, count)
+            _progress(len(cases), count)
         return cases
+
+    if workers <= 1:
+        return collect(map(run_one, seeds))
+    with ProcessPoolExecutor(workers) as pool:
+        return collect(pool.map(run_one, seeds, chunksize=chunksize))
+
+
+def write_rows(path, header: list[str], rows) -> None:
+    """A campaign's cases as a CSV file: the header, then one row per case."""
+    import csv
+
+    with open(path, "w", newline="") as out:
+        w = csv.writer(out)
+        w.writerow(header)
+        w.writerows(rows)
+
+
+def arguments(doc: str, argv=None) -> argparse.Namespace:
+    """The command line shared by the campaigns: --count, --workers, --first-seed, --out."""
+    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
+    parser.add_argument("--count", type=int, default=60)
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--out", default=None, help="CSV file of the cases")
+    return parser.parse_args(argv)
 
 
 def _progress(done: int, total: int) -> None:
@@ -176,26 +202,16 @@ def counts(cases: list[Case]) -> str:
 
 
 def write_csv(cases: list[Case], path) -> None:
-    import csv
-
-    with open(path, "w", newline="") as out:
-        w = csv.writer(out)
-        w.writerow(["seed", "model", "n", "status_ipopt", "status_sqp", "objective_ipopt", "objective_sqp",
-                    "flown_min_ipopt", "flown_min_sqp", "instantaneous", "seconds_ipopt", "seconds_sqp"])
-        for c in cases:
-            w.writerow([c.seed, c.model, c.n, c.status["ipopt"].value, c.status["sqp"].value,
-                        f"{c.objective['ipopt']:.12g}", f"{c.objective['sqp']:.12g}",
-                        f"{c.separation.get('ipopt', math.nan):.12f}", f"{c.separation.get('sqp', math.nan):.12f}",
-                        f"{c.instantaneous:.12g}", f"{c.seconds['ipopt']:.3f}", f"{c.seconds['sqp']:.3f}"])
+    write_rows(path, ["seed", "model", "n", "status_ipopt", "status_sqp", "objective_ipopt", "objective_sqp",
+                      "flown_min_ipopt", "flown_min_sqp", "instantaneous", "seconds_ipopt", "seconds_sqp"],
+               ([c.seed, c.model, c.n, c.status["ipopt"].value, c.status["sqp"].value,
+                 f"{c.objective['ipopt']:.12g}", f"{c.objective['sqp']:.12g}",
+                 f"{c.separation.get('ipopt', math.nan):.12f}", f"{c.separation.get('sqp', math.nan):.12f}",
+                 f"{c.instantaneous:.12g}", f"{c.seconds['ipopt']:.3f}", f"{c.seconds['sqp']:.3f}"] for c in cases))
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--count", type=int, default=60)
-    parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--first-seed", type=int, default=0)
-    parser.add_argument("--out", default=None, help="CSV file of the cases")
-    args = parser.parse_args(argv)
+    args = arguments(__doc__, argv)
     cases = campaign(args.count, args.workers, args.first_seed)
     if args.out:
         write_csv(cases, args.out)
