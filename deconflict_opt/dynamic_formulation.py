@@ -130,7 +130,7 @@ class DynamicNLP(CompiledNLP):
                     r = (at[b] if b >= 0 else ca.vertcat(row_par[q]["zx"], row_par[q]["zy"])) - at[a]
                     sep.append(self._sampled(r, par, row_par[q], a, b, h))
                     closest[q].append((ca.norm_2(r), t))
-                    sampled[q].append((ca.norm_2(r), t))
+                    sampled[q].append(closest[q][-1])
             start, end = (t1, x_lo) if phase == "entry" else (t2, None)
             for q, (a, b) in enumerate(rows):
                 r, w = self._legs(motions, par, row_par[q], a, b, start, phase)

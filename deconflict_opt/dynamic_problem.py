@@ -17,7 +17,7 @@ import numpy as np
 from .dynamic_formulation import POSITION_TIMES, UAV_PARAMETERS, DynamicStructure, dip_margin, dynamic_nlp_for
 from .dynamics import PASSIVE_FLOOR, SETTLE_LAGS, MotionKind, transient_duration
 from .errors import InvalidInputError
-from .formulation import SolveSetup
+from .formulation import SolveSetup, warm_choice
 from .options import Weights
 
 FEAS_TOL = 1e-9
@@ -30,6 +30,11 @@ time before which no pair can close to d (their bound in the NLP is that whole t
 CLOSEST_GRID = POSITION_TIMES
 ZOOMS = 2
 """Points of each grid, and grids, searching one sample step either side of each row's closest candidate."""
+def _row_total(values, a: int, b: int) -> float:
+    """A per-UAV bound summed over a row's UAVs (a zone, b < 0, does not move)."""
+    return values[a] + (values[b] if b >= 0 else 0.0)
+
+
 def _lowest_minima(values, count: int = 2):
     """Indices of the ``count`` lowest local minima of a sampled function (its ends included), lowest first."""
     padded = np.concatenate([[np.inf], values, [np.inf]])
@@ -93,7 +98,7 @@ class DynamicModel:
         rows = problem.structure.rows
         zone = problem.row_zones
         rows_d = np.array([z.radius if z else enc.d_min for z in zone])
-        closing = np.array([self.uav["vbar"][a] + (self.uav["vbar"][b] if b >= 0 else 0.0) for a, b in rows])
+        closing = np.array([_row_total(self.uav["vbar"], a, b) for a, b in rows])
         distance = np.array([pair.distance for pair in problem.pair_objects])
         self.entry_cap = float(np.min((distance - rows_d) / np.maximum(closing, 1e-12)))
         self.time_scale = float(np.max(distance / np.maximum(closing, 1e-12)))  # time to close the largest gap
@@ -144,8 +149,9 @@ class DynamicModel:
         def pack(rows, objective_scale=1.0):
             return nlp.pack(uav, rows, scale, self.entry_cap, objective_scale)
 
-        if previous is not None and previous["key"][1][0] == structure:
-            rows["side_f"] = np.array(previous["key"][1][2])
+        choice = warm_choice(previous, structure)
+        if choice is not None:  # the previous solution, its final legs' sides and objective scale
+            rows["side_f"] = np.array(choice[2])
             return SolveSetup(nlp, np.clip(previous["x"], lbx, ubx), pack(rows, previous["p"][-1]), lbx, ubx,
                               (structure, windows, tuple(rows["side_f"]), exit_lag), laws, scale)
         x0 = self._exit_guess(nlp, structure, x0, pack(rows), exit_lag)
@@ -249,7 +255,7 @@ class DynamicModel:
         zones = np.vstack([self.rows["zx"], self.rows["zy"]])
         rows = nlp.structure.rows
         for q, (a, b) in enumerate(rows):
-            vbar, abar = (self.uav[key][a] + (self.uav[key][b] if b >= 0 else 0.0) for key in ("vbar", "abar"))
+            vbar, abar = (_row_total(self.uav[key], a, b) for key in ("vbar", "abar"))
             for k in _lowest_minima(sample_d[q]):
                 # the dip lemma bounds how far below its samples the distance can fall: a minimum
                 # whose bound cannot beat the best so far is not searched

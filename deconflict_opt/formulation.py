@@ -92,6 +92,13 @@ class SolveSetup:
     scale: np.ndarray | None = None
 
 
+def warm_choice(previous: dict | None, structure) -> tuple | None:
+    """The setup key (structure first) of a Resolution's warm data when it is of ``structure``, else None."""
+    if previous is None or previous["key"][1][0] != structure:
+        return None
+    return previous["key"][1]
+
+
 def _built_lazily(method):
     """A cached property of a :class:`CompiledNLP` whose first evaluation (a solver or derivative
     build) is timed into ``lazy_build_time``, so that solves can report it as build, not solve, time."""

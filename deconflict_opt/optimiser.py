@@ -27,7 +27,7 @@ from .encounter import Encounter
 from .errors import InvalidInputError, InvalidTypeError
 from .dynamic_problem import DynamicModel, needs_dynamics
 from .dynamics import PASSIVE_FLOOR
-from .formulation import Parameters, SolveSetup, Structure, nlp_for
+from .formulation import Parameters, SolveSetup, Structure, nlp_for, warm_choice
 from .options import Limits, Weights
 from .resolution import Alternative, Manoeuvre, PairSeparation, Resolution, SolverStats
 from .status import Status
@@ -381,9 +381,10 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     model = DynamicModel(problem, weights) if problem.dynamic else None
     search = (_DynamicSearch(problem, nlp, _backend(method, qp_solver), warm, model) if model
               else _Search(problem, nlp, _backend(method, qp_solver), warm))
-    best = search.replan(_guess_start(problem, warm_start)) if keep_choice else None
+    guess = [_guess_start(problem, warm_start)] if warm_start is not None else []
+    best = search.replan(guess[0]) if keep_choice else None
     if best is None:
-        starts = _analytic_starts(problem) + ([_guess_start(problem, warm_start)] if warm_start is not None else [])
+        starts = _analytic_starts(problem) + guess
         starts.append(("programme", zero, speed0.copy(), {}, False))
         best = search.run(starts)
     tried, iterations, solve_time = search.tried, search.iterations, search.solve_time
@@ -497,7 +498,7 @@ class _Search:
         problem = self.problem
         sides = tuple(forced.get(q, side) for q, side in enumerate(problem.sides_at(theta, speed)))
         setup = self.prepare(theta, speed, sides, laws, exit_lag, self.warm if from_warm else None)
-        if from_warm and setup.key[0] != self.warm["key"][1][0]:
+        if from_warm and warm_choice(self.warm, setup.key[0]) is None:
             return  # the warm Resolution is of another NLP structure: nothing to start from
         key = (sides, setup.key) + ((tuple(np.round(theta, 9)), tuple(np.round(speed, 9))) if distinct else ())
         if key in self.seen:
@@ -525,11 +526,12 @@ class _Search:
         same structure, with its objective scale (so that its multipliers fit)."""
         problem, nlp = self.problem, self.nlp
         lbx, ubx, windows = problem.bounds_for(theta)
-        x0 = np.clip(nlp.decision(theta, speed), lbx, ubx)
-        f0 = float(nlp.objective(x0, problem.parameters(sides)))
-        scale = f0 if f0 > OBJECTIVE_FLOOR else 1.0
-        if previous is not None and previous["key"][1][0] == problem.structure:
+        if warm_choice(previous, problem.structure) is not None:
             x0, scale = np.clip(previous["x"], lbx, ubx), previous["p"][-1]
+        else:
+            x0 = np.clip(nlp.decision(theta, speed), lbx, ubx)
+            f0 = float(nlp.objective(x0, problem.parameters(sides)))
+            scale = f0 if f0 > OBJECTIVE_FLOOR else 1.0
         return SolveSetup(nlp, x0, problem.parameters(sides, scale), lbx, ubx, (problem.structure, windows))
 
     def read(self, setup: SolveSetup, x):
