@@ -50,7 +50,7 @@ WINDOW_NUDGE = 1e-8
 SAMPLES = 12
 """Sample intervals per transient window."""
 POSITION_TIMES = 16
-"""Times per evaluation of the compiled plan positions (the grid of the closest-approach search)."""
+"""Times per evaluation of a UAV's compiled planned positions (the grid of the closest-approach search)."""
 
 
 @dataclass(frozen=True)
@@ -151,15 +151,20 @@ class DynamicNLP(CompiledNLP):
                                   ["time_loss", "offset", "entry_end", "exit_end", "evasion_start",
                                    "evasion_velocity", "closest_distance", "closest_time", "sample_distance",
                                    "sample_time"])
-        # the plan's positions at POSITION_TIMES times (entry motion until the exit window, exit motion
-        # from it): one function of a vector of times, so that the t-independent integrals are shared
+        # each UAV's planned positions at POSITION_TIMES times of each window (the entry motion holds
+        # until the exit window, the exit motion from the entry window's end): one function of a vector
+        # of times per UAV and phase, so that the t-independent integrals are shared and a row's search
+        # evaluates its own UAVs in its own window only
         times = ca.SX.sym("t", POSITION_TIMES)
-        self.positions = ca.Function("positions", [x, p, times], [ca.horzcat(*[
-            ca.if_else(t <= x_lo, self._at(motions[i], par[i], "entry", t), self._at(motions[i], par[i], "exit", t))
-            for t in ca.vertsplit(times) for i in range(n)])], {"cse": True})
+        self.tracks = {(i, phase): ca.Function(f"track_{i}_{phase}", [x, p, times], [ca.horzcat(*[
+            self._at(motions[i], par[i], phase, t) for t in ca.vertsplit(times)])], {"cse": True})
+            for i in range(n) for phase in ("entry", "exit")}
         # windows no longer than needed: a nudge of 1e-8 (the solvers see f ~ 1) on their scaled lengths
-        windows = x[s.n_vars - 3:]
-        self._compile(x, p, f, p[-1], g, WINDOW_NUDGE * (windows[0] + windows[2] - windows[1]))
+        self._compile(x, p, f, p[-1], g, self.regularisation(x))
+
+    def regularisation(self, x):
+        """The windows' nudge (their scaled lengths; numbers or CasADi)."""
+        return WINDOW_NUDGE * (x[-3] + x[-1] - x[-2])
 
     @staticmethod
     def _motion(kind, par, var, i):

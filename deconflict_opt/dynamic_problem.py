@@ -242,39 +242,47 @@ class DynamicModel:
     def closest(self, setup: SolveSetup, motion: dict) -> tuple[np.ndarray, np.ndarray]:
         """Each row's closest approach in the plan: the report's candidates (the window samples and the
         straight legs' exact closest points), and one sample step either side of each of the row's
-        two lowest local minima among its samples, searched by two grids and a parabolic step (a pair
-        that is not binding may pass closest between samples, where the samples alone were up to 3e-4
-        of d_min too far; a pair may dip twice, as when one UAV turns back). A minimum whose samples,
-        less the dip bound, stay above the best distance found is skipped: it cannot be lower."""
+        two lowest local minima among its window samples, searched by two grids and a parabolic step
+        within that window (a pair that is not binding may pass closest between samples, where the
+        samples alone were up to 3e-4 of d_min too far; a pair may dip twice, as when one UAV turns
+        back). A minimum whose samples, less the dip bound, stay above the best distance found is
+        skipped: it cannot be lower."""
         nlp, x = setup.nlp, motion["x"]
+        structure = nlp.structure
         distance, when = (a.copy() for a in motion["closest"])
         sample_d, sample_t = motion["samples"]
-        step = np.max(np.diff(sample_t, axis=1), initial=0.0)
-        if not step > 0.0:
-            return distance, when
+        count = structure.samples + 1
+        windows = (("entry", "exit") if structure.entry_samples else ("exit",))
         zones = np.vstack([self.rows["zx"], self.rows["zy"]])
-        rows = nlp.structure.rows
-        for q, (a, b) in enumerate(rows):
+        for q, (a, b) in enumerate(structure.rows):
             vbar, abar = (_row_total(self.uav[key], a, b) for key in ("vbar", "abar"))
-            for k in _lowest_minima(sample_d[q]):
+            minima = []
+            for w, phase in enumerate(windows):
+                d_w, t_w = sample_d[q, w * count:(w + 1) * count], sample_t[q, w * count:(w + 1) * count]
+                minima += [(d_w[k], phase, k, d_w, t_w) for k in _lowest_minima(d_w)]
+            for d_k, phase, k, d_w, t_w in sorted(minima, key=lambda m: m[0])[:2]:
+                step = (t_w[-1] - t_w[0]) / structure.samples
                 # the dip lemma bounds how far below its samples the distance can fall: a minimum
                 # whose bound cannot beat the best so far is not searched
-                f = sample_d[q, max(k - 1, 0):k + 2] ** 2
-                if sample_d[q, k] ** 2 - dip_margin(f.max(), vbar, abar, step) >= distance[q] ** 2:
+                f = d_w[max(k - 1, 0):k + 2] ** 2
+                if not step > 0.0 or d_k ** 2 - dip_margin(f.max(), vbar, abar, step) >= distance[q] ** 2:
                     continue
-                d, t = self._zoom(nlp, setup, x, a, b, zones[:, [q]], sample_t[q, k], step)
+                span = (max(t_w[k] - step, t_w[0]), min(t_w[k] + step, t_w[-1]))
+                d, t = self._zoom(nlp.tracks, setup, x, (a, b), phase, zones[:, [q]], span)
                 if d < distance[q]:
                     distance[q], when[q] = d, t
         return distance, when
 
     @staticmethod
-    def _zoom(nlp, setup, x, a, b, zone, centre, step):
-        """Smallest distance of UAVs a and b (or a and the zone) within one step of ``centre``."""
-        def gap(t):
-            pos = np.array(nlp.positions(x, setup.p, t)).reshape(2, POSITION_TIMES, -1)
-            return np.hypot(*((pos[:, :, b] if b >= 0 else zone) - pos[:, :, a]))
+    def _zoom(tracks, setup, x, row, phase, zone, span):
+        """Smallest distance of a row's UAVs (or of its UAV and zone) over a time span within a window."""
+        a, b = row
 
-        lo, hi = max(centre - step, 0.0), centre + step
+        def gap(t):
+            at = np.array(tracks[a, phase](x, setup.p, t))
+            return np.hypot(*((np.array(tracks[b, phase](x, setup.p, t)) if b >= 0 else zone) - at))
+
+        lo, hi = span
         for _ in range(ZOOMS):
             grid = np.linspace(lo, hi, CLOSEST_GRID)
             values = gap(grid)

@@ -129,16 +129,31 @@ class CompiledNLP:
         self.constraints = ca.Function("g", [x, p], [g])
         self.values = ca.Function("values", [x, p], [self._f, g])  # what the SQP's merit needs, in one call
 
+    def unscaled(self, f_scaled: float, x: np.ndarray, p: np.ndarray) -> float:
+        """The objective ``f`` from the value the solvers see (``f / scale`` plus the regularisation),
+        without evaluating it again."""
+        return float(f_scaled - self.regularisation(x)) * float(p[-1])
+
+    def regularisation(self, x):
+        """The regularisation added to what the solvers see (none here; numbers or CasADi)."""
+        return 0.0
+
     @_built_lazily
     def derivatives(self) -> ca.Function:
         """``(x, p, λ) -> (f, ∇f, g, ∂g/∂x, ∇²L)`` for the SQP method (exact Hessian of the Lagrangian)."""
         lam = ca.SX.sym("lam", self._g.numel())
-        lagrangian = self._f + ca.dot(lam, self._g)
-        hess, _ = ca.hessian(lagrangian, self._x)
+        hess, _ = ca.hessian(self._f + ca.dot(lam, self._g), self._x)
+        return self._derivative_function("derivatives", [lam], [hess])
+
+    @_built_lazily
+    def first_order(self) -> ca.Function:
+        """``(x, p) -> (f, ∇f, g, ∂g/∂x)``: :attr:`derivatives` without the Hessian (a third of the cost)."""
+        return self._derivative_function("first_order", [], [])
+
+    def _derivative_function(self, name: str, inputs: list, outputs: list) -> ca.Function:
+        first = [self._f, ca.gradient(self._f, self._x), self._g, ca.jacobian(self._g, self._x)]
         # common subexpressions eliminated: a few seconds once per structure, 25-50% off every evaluation
-        return ca.Function("derivatives", [self._x, self._p, lam],
-                           [self._f, ca.gradient(self._f, self._x), self._g, ca.jacobian(self._g, self._x), hess],
-                           {"cse": True})
+        return ca.Function(name, [self._x, self._p, *inputs], first + outputs, {"cse": True})
 
     def ipopt(self, warm: bool, monotone: bool = False) -> ca.Function:
         """IPOPT solver: cold, warm-started from previous multipliers, or cold with a small fixed

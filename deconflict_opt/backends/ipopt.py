@@ -44,6 +44,6 @@ def _run(solver, nlp, x0, p, lbx, ubx, ubg, lam_g0, lam_x0) -> BackendResult:
     stats = solver.stats()
     code = stats.get("return_status", "unknown")
     x = np.array(out["x"]).reshape(-1)
-    return BackendResult(x, float(nlp.objective(x, p)), STATUS.get(code, Status.NUMERICAL_ERROR),
+    return BackendResult(x, nlp.unscaled(float(out["f"]), x, p), STATUS.get(code, Status.NUMERICAL_ERROR),
                          code, int(stats.get("iter_count", 0)), elapsed, np.array(out["lam_g"]).reshape(-1),
                          np.array(out["lam_x"]).reshape(-1))

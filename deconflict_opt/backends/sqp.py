@@ -6,7 +6,9 @@ Each iteration solves the elastic QP
 
 with ``H`` the exact Hessian of the Lagrangian made positive definite (eigenvalue floor), then
 takes a backtracking step on the l1 merit function ``f + μ Σ max(0, g - ubg)``. The elastic
-slacks keep every subproblem feasible when the linearisation is not.
+slacks keep every subproblem feasible when the linearisation is not. Once the full steps are small
+(:data:`CHORD_STEP`), the last Hessian serves again (a chord step), which is how the last, converging
+iterations save most of a derivative evaluation each: a zero step is a KKT point whatever ``H``.
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ STEP_TOL = 1e-10          # converged when the step (relative to 1 + |x|) is bel
 FEAS_TOL = 1e-9           # ... and the constraints are violated by less than this (m/s)
 DECREASE_TOL = 1e-10      # ... or the step's predicted decrease, relative to 1 + |f| (f ~ 1: scaled), is below this
 STALL_DECREASE = 1e-7     # ... or the line search stalls on a step predicting less than this (relative)
+CHORD_STEP = 1e-4         # after a full step below this (relative), the next iteration keeps the Hessian: Newton's
+                          # convergence is fast by then, and the Hessian is two thirds of a derivative evaluation
 EIG_FLOOR = 1e-8          # smallest Hessian eigenvalue, relative to the largest (and to 1) ...
 ABS_EIG_FLOOR = 1e-4      # ... and at least this: the solvers see f ~ 1 and x ~ 1, and a direction the
                           # objective barely sees (a window's end) must not take a huge step
@@ -110,13 +114,15 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
     qpsolvers = _qpsolvers()
     if qp_solver not in qpsolvers.available_solvers:
         raise DeconflictError(f"QP solver {qp_solver!r} is not installed; available: {qpsolvers.available_solvers}")
-    derivatives = nlp.derivatives  # built on first use: build time, not solve time
+    derivatives, first_order = nlp.derivatives, nlp.first_order  # built on first use: build time, not solve time
     start = time.perf_counter()
     x = np.clip(np.asarray(x0, dtype=float), lbx, ubx)
     m = nlp.constraints.size1_out(0)
     lam = np.zeros(m) if lam_g0 is None else np.maximum(np.asarray(lam_g0, dtype=float), 0.0)
     penalty = 1.0
     elastic_run = 0
+    hess, chord = None, False
+    at_x = None  # (f, g) at x when known
 
     def merit(z, values=None):
         f_z, g_z = values if values is not None else (np.array(a, dtype=float) for a in nlp.values(z, p))
@@ -124,13 +130,18 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
 
     status, reason, it = Status.ITERATION_LIMIT, f"no convergence in {MAX_ITER} iterations", MAX_ITER
     for k in range(MAX_ITER):
-        f, grad, g, jac, hess = (np.array(a, dtype=float) for a in derivatives(x, p, lam))
+        if chord:  # the last Hessian again: only the first derivatives are evaluated
+            f, grad, g, jac = (np.array(a, dtype=float) for a in first_order(x, p))
+        else:
+            f, grad, g, jac, h = (np.array(a, dtype=float) for a in derivatives(x, p, lam))
         grad, g = grad.ravel(), g.ravel()
-        if not all(np.all(np.isfinite(a)) for a in (f, grad, g, jac, hess)):
+        at_x = (f, g)
+        if not all(np.all(np.isfinite(a)) for a in (f, grad, g, jac) + (() if chord else (h,))):
             status, reason, it = Status.NUMERICAL_ERROR, "non-finite derivatives", k
             break
         jac = jac.reshape(m, x.size)
-        hess = _positive_definite(hess.reshape(x.size, x.size))
+        if not chord:
+            hess = _positive_definite(h.reshape(x.size, x.size))
         step = _qp_step(qpsolvers, hess, grad, g, jac, ubg, lbx - x, ubx - x, qp_solver)
         if step is None:
             status, reason, it = Status.NUMERICAL_ERROR, f"QP subproblem failed ({qp_solver})", k
@@ -142,10 +153,10 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
                                                      f"{elastic_run} iterations in a row"), k
             break
         violation = float(np.max(g - ubg, initial=0.0))
-        small = np.max(np.abs(d)) <= STEP_TOL * (1.0 + np.max(np.abs(x)))
+        size = float(np.max(np.abs(d), initial=0.0)) / (1.0 + float(np.max(np.abs(x), initial=0.0)))
         flat = abs(float(grad @ d)) <= DECREASE_TOL * (1.0 + abs(float(f.ravel()[0])))  # nothing left to gain
-        if (small or flat) and violation <= FEAS_TOL:
-            lam = lam_qp
+        if (size <= STEP_TOL or flat) and violation <= FEAS_TOL:
+            lam = lam_qp  # (a zero step is a KKT point whatever the Hessian: a chord step may decide it)
             status, reason, it = Status.OPTIMAL, "converged", k
             break
         penalty = max(penalty, 1.5 * float(np.max(lam_qp, initial=0.0)))
@@ -168,8 +179,11 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
             break
         x = np.clip(x + alpha * d, lbx, ubx)
         lam = (1.0 - alpha) * lam + alpha * lam_qp
-    g = np.array(nlp.constraints(x, p)).ravel()
+        at_x = None
+        chord = alpha == 1.0 and not elastic and size <= CHORD_STEP
+    f, g = at_x if at_x is not None else (np.array(a, dtype=float) for a in nlp.values(x, p))
+    g = g.ravel()
     if status is Status.OPTIMAL and float(np.max(g - ubg, initial=0.0)) > FEAS_TOL:
         status, reason = Status.INFEASIBLE, "converged to a point violating the separation constraints"
-    return BackendResult(x, float(nlp.objective(x, p)), status, reason, it, time.perf_counter() - start, lam,
-                         np.zeros_like(x))
+    return BackendResult(x, nlp.unscaled(float(f.ravel()[0]), x, p), status, reason, it, time.perf_counter() - start,
+                         lam, np.zeros_like(x))

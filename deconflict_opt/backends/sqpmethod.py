@@ -48,7 +48,7 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None)
     status = STATUS.get(code, Status.NUMERICAL_ERROR)
     if code == "Search_Direction_Becomes_Too_Small" and _kkt(nlp, x, p, ubg, lbx, ubx):
         status = Status.OPTIMAL  # it stops this way when started at the optimum: the KKT check decides
-    return BackendResult(x, float(nlp.objective(x, p)), status, code, int(stats.get("iter_count", 0)), elapsed,
+    return BackendResult(x, nlp.unscaled(float(out["f"]), x, p), status, code, int(stats.get("iter_count", 0)), elapsed,
                          lam_g, lam_x)
 
 
