@@ -147,20 +147,25 @@ class DynamicNLP(CompiledNLP):
         report += [ca.vertcat(*[d for d, _ in nearest]), ca.vertcat(*[t for _, t in nearest]),
                    ca.horzcat(*[ca.vertcat(*[d for d, _ in c]) for c in sampled]).T,
                    ca.horzcat(*[ca.vertcat(*[t for _, t in c]) for c in sampled]).T]
-        self.report = ca.Function("report", [x, p], report, ["x", "p"],
-                                  ["time_loss", "offset", "entry_end", "exit_end", "evasion_start",
-                                   "evasion_velocity", "closest_distance", "closest_time", "sample_distance",
-                                   "sample_time"])
-        # each UAV's planned positions at POSITION_TIMES times of each window (the entry motion holds
-        # until the exit window, the exit motion from the entry window's end): one function of a vector
-        # of times per UAV and phase, so that the t-independent integrals are shared and a row's search
-        # evaluates its own UAVs in its own window only
-        times = ca.SX.sym("t", POSITION_TIMES)
-        self.tracks = {(i, phase): ca.Function(f"track_{i}_{phase}", [x, p, times], [ca.horzcat(*[
-            self._at(motions[i], par[i], phase, t) for t in ca.vertsplit(times)])], {"cse": True})
-            for i in range(n) for phase in ("entry", "exit")}
+        # each UAV's planned positions at POSITION_TIMES times of a window (the entry motion holds until
+        # the exit window, the exit motion from the entry window's end), from its anchors (kinks and
+        # the positions there, evaluated once by the report): one function per UAV and phase, so that
+        # a row's search evaluates its own UAVs in its own window, one kink-free rule per time
+        anchors, self.anchor_slices = [], {}
+        for i in range(n):
+            for phase in ("entry", "exit"):
+                start = sum(a.numel() for a in anchors)
+                anchors.append(_anchor_vector(motions[i], phase))
+                self.anchor_slices[i, phase] = slice(start, start + anchors[-1].numel())
+        report.append(ca.vertcat(*anchors))
+        self.tracks = {key: self._track(motions[key[0]], par[key[0]], key[1], x, p, sl.stop - sl.start)
+                       for key, sl in self.anchor_slices.items()}
         # windows no longer than needed: a nudge of 1e-8 (the solvers see f ~ 1) on their scaled lengths
         self._compile(x, p, f, p[-1], g, self.regularisation(x))
+        self.report = ca.Function("report", [x, p], report + [g], ["x", "p"],
+                                  ["time_loss", "offset", "entry_end", "exit_end", "evasion_start",
+                                   "evasion_velocity", "closest_distance", "closest_time", "sample_distance",
+                                   "sample_time", "anchors", "g"])
 
     def regularisation(self, x):
         """The windows' nudge (their scaled lengths; numbers or CasADi)."""
@@ -172,6 +177,16 @@ class DynamicNLP(CompiledNLP):
             return None
         return Motion(kind, par, var.get((i, "theta"), 0.0), var.get((i, "t_turn"), 0.0),
                       var.get((i, "v_e"), par["v0"]), var.get((i, "t_brake"), 0.0), var[(i, "t_exit")])
+
+    @staticmethod
+    def _track(motion, par, phase, x, p, size):
+        """``(x, p, anchors, t) -> positions (2 × POSITION_TIMES)`` of one UAV in one phase."""
+        times, flat = ca.SX.sym("t", POSITION_TIMES), ca.SX.sym("anchors", size)
+        k = size // 3
+        kinks, at = flat[:k], ca.horzcat(flat[k:2 * k], flat[2 * k:]).T
+        positions = [motion.position(t, phase, kinks, at) if motion is not None else _programme(par, t)[0]
+                     for t in ca.vertsplit(times)]
+        return ca.Function(f"track_{phase}", [x, p, flat, times], [ca.horzcat(*positions)], {"cse": True})
 
     @staticmethod
     def _at(motion, par, phase, t):
@@ -225,6 +240,15 @@ def _programme(par, t):
     """Position at time t and velocity of a UAV flying its programme."""
     v = par["v0"] * ca.vertcat(ca.sin(par["k0"]), ca.cos(par["k0"]))
     return ca.vertcat(par["x0"], par["y0"]) + v * t, v
+
+
+def _anchor_vector(motion, phase):
+    """A phase's kinks, then the x and then the y of the positions there (empty for the programme)."""
+    if motion is None:
+        return ca.SX(0, 1)
+    at = motion.anchors(phase)
+    kinks = motion.entry_kinks if phase == "entry" else motion.exit_kinks
+    return ca.vertcat(*kinks, *[a[0] for a in at], *[a[1] for a in at])
 
 
 def _row_sum(par, a, b, key):

@@ -213,13 +213,9 @@ class DynamicModel:
         x[-3:] = np.array([t1, later + lag * t1, t2]) / self.time_scale
         return x
 
-    def feasible(self, setup: SolveSetup, x) -> bool:
-        """Every constraint holds at x (re-evaluated here: the solver's word is not the evidence)."""
-        g = np.array(setup.nlp.constraints(x, setup.p)).ravel()
-        return bool(np.all(np.isfinite(g))) and float(np.max(g, initial=-1.0)) <= FEAS_TOL
-
-    def motion(self, setup: SolveSetup, x) -> dict:
-        """Per-UAV commands of a decision vector: course change, speed, onsets, exit, law; and the report."""
+    def motion(self, setup: SolveSetup, x) -> tuple[bool, dict]:
+        """Whether every constraint holds at x (re-evaluated here: the solver's word is not the
+        evidence), and the per-UAV commands of x: course change, speed, onsets, exit, law; the report."""
         problem, structure = self.problem, setup.nlp.structure
         out = {name: np.zeros(self.n) for name in ("theta", "t_turn", "t_brake")}
         out["v_e"] = problem.speed0.copy()
@@ -237,7 +233,9 @@ class DynamicModel:
         out["x"] = x
         out["samples"] = (np.atleast_2d(np.array(report["sample_distance"])),  # (row, sample)
                           np.atleast_2d(np.array(report["sample_time"])))
-        return out
+        out["anchors"] = np.array(report["anchors"]).ravel()
+        g = np.array(report["g"]).ravel()
+        return bool(np.all(np.isfinite(g))) and float(np.max(g, initial=-1.0)) <= FEAS_TOL, out
 
     def closest(self, setup: SolveSetup, motion: dict) -> tuple[np.ndarray, np.ndarray]:
         """Each row's closest approach in the plan: the report's candidates (the window samples and the
@@ -268,19 +266,21 @@ class DynamicModel:
                 if not step > 0.0 or d_k ** 2 - dip_margin(f.max(), vbar, abar, step) >= distance[q] ** 2:
                     continue
                 span = (max(t_w[k] - step, t_w[0]), min(t_w[k] + step, t_w[-1]))
-                d, t = self._zoom(nlp.tracks, setup, x, (a, b), phase, zones[:, [q]], span)
+                d, t = self._zoom(nlp, setup, x, motion["anchors"], (a, b), phase, zones[:, [q]], span)
                 if d < distance[q]:
                     distance[q], when[q] = d, t
         return distance, when
 
     @staticmethod
-    def _zoom(tracks, setup, x, row, phase, zone, span):
+    def _zoom(nlp, setup, x, anchors, row, phase, zone, span):
         """Smallest distance of a row's UAVs (or of its UAV and zone) over a time span within a window."""
         a, b = row
 
+        def track(i, t):
+            return np.array(nlp.tracks[i, phase](x, setup.p, anchors[nlp.anchor_slices[i, phase]], t))
+
         def gap(t):
-            at = np.array(tracks[a, phase](x, setup.p, t))
-            return np.hypot(*((np.array(tracks[b, phase](x, setup.p, t)) if b >= 0 else zone) - at))
+            return np.hypot(*((track(b, t) if b >= 0 else zone) - track(a, t)))
 
         lo, hi = span
         for _ in range(ZOOMS):

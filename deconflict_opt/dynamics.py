@@ -155,9 +155,9 @@ class Motion:
         self.entry_kinks, self.exit_kinks = entry, exit_
         self.entry_end, self.exit_end = entry[-1], exit_[-1]
         # straight motion after each transient, as a virtual start at t = 0: p(t) = q + v t
-        self._integrals = {}
-        self.evasion_start = self._integrate(self.entry_end, "entry") - self.vel_e * self.entry_end
-        self.final_start = self._integrate(self.exit_end, "exit") - self.vel0 * self.exit_end
+        self._anchors = {}
+        self.evasion_start = self.anchors("entry")[-1] - self.vel_e * self.entry_end
+        self.final_start = self.anchors("exit")[-1] - self.vel0 * self.exit_end
 
     def _course_kinks(self, onset) -> list:
         """Switches of a turn command and the breakpoints resolving the lag's exponentials after
@@ -208,45 +208,56 @@ class Motion:
         k = self.course(t, phase)
         return self.speed(t, phase) * ca.vertcat(ca.sin(k), ca.cos(k))
 
-    def _interval_integrals(self, phase: str) -> list:
-        """∫ v over each kink-free interval between consecutive kinks of a phase (built once)."""
-        if phase not in self._integrals:
-            kinks = self.entry_kinks if phase == "entry" else self.exit_kinks
-            self._integrals[phase] = [self._gauss(lo, hi, phase) for lo, hi in zip(kinks[:-1], kinks[1:])]
-        return self._integrals[phase]
+    def _phase(self, phase: str):
+        """A phase's kinks and the velocities before its first and after its last kink."""
+        if phase == "entry":
+            return self.entry_kinks, self.vel0, self.vel_e
+        return self.exit_kinks, self.vel_e, self.vel0
+
+    def anchors(self, phase: str) -> list:
+        """Positions at a phase's kinks: from the straight motion before the first, then ∫ v over
+        each kink-free interval (built once)."""
+        if phase not in self._anchors:
+            kinks, vel_before, _ = self._phase(phase)
+            start = self.p0 if phase == "entry" else self.evasion_start
+            out = [start + vel_before * kinks[0]]
+            for lo, hi in zip(kinks[:-1], kinks[1:]):
+                out.append(out[-1] + self._gauss(lo, hi, phase))
+            self._anchors[phase] = out
+        return self._anchors[phase]
 
     def _gauss(self, a, b, phase):
         half = 0.5 * (b - a)
         return sum((w * half) * self.velocity(a + half * (xi + 1.0), phase) for xi, w in zip(_XI, _WEIGHTS))
 
-    def _integrate(self, t, phase: str):
-        """Position at ``t``: ``start + vel_before·min(t, first kink)`` plus ∫ v between the kinks up to
-        ``t`` plus ``vel_after`` beyond the last kink (``start`` is the position at 0 of the straight
-        motion before the transient). The whole intervals below ``t`` are integrated once; the part of
-        the interval containing ``t``, from the last kink below it, is one more kink-free rule."""
-        if phase == "entry":
-            kinks, start, vel_before, vel_after = self.entry_kinks, self.p0, self.vel0, self.vel_e
+    def position(self, t, phase: str, kinks=None, anchors=None):
+        """Position at ``t`` in a phase: the straight motion before its first kink, the anchor of the
+        last kink below ``t`` plus one kink-free rule up to ``t``, the straight motion after its last
+        kink. ``kinks`` and ``anchors`` (a 2 × K matrix) may be given as values already evaluated:
+        then only that last rule is left to compute.
+
+        ``if_else``, not fmin/fmax, throughout: each piece is kinked where t meets a kink and only
+        their sum is smooth; CasADi's fmin/fmax split a tie's derivative half-half between their
+        arguments, which breaks the sum's derivative when the optimum puts a sample time on a kink."""
+        own, vel_before, vel_after = self._phase(phase)
+        if kinks is None:
+            kinks, anchors = own, self.anchors(phase)
         else:
-            kinks, start, vel_before, vel_after = self.exit_kinks, self.evasion_start, self.vel_e, self.vel0
-        # if_else, not fmin/fmax, at the two ends: each piece is kinked where t meets a kink and only
-        # their sum is smooth; CasADi's fmin/fmax split a tie's derivative half-half between their
-        # arguments, which breaks the sum's derivative when the optimum puts a sample time on a kink
-        pos = start + vel_before * ca.if_else(t <= kinks[0], t, kinks[0])
-        last = kinks[0]
-        for hi, whole in zip(kinks[1:], self._interval_integrals(phase)):
-            pos += ca.if_else(hi <= t, whole, ca.SX.zeros(2))
-            last = ca.if_else(hi <= t, hi, last)
-        pos += ca.if_else(ca.logic_and(kinks[0] < t, t < kinks[-1]), self._gauss(last, ca.fmin(t, kinks[-1]), phase),
-                          ca.SX.zeros(2))
-        return pos + vel_after * ca.if_else(t >= kinks[-1], t - kinks[-1], 0.0)
+            kinks, anchors = ca.vertsplit(kinks), ca.horzsplit(anchors)
+        last, at = kinks[0], anchors[0]
+        for kink, anchor in zip(kinks[1:], anchors[1:]):
+            passed = kink <= t
+            last, at = ca.if_else(passed, kink, last), ca.if_else(passed, anchor, at)
+        pos = ca.if_else(t <= kinks[0], anchors[0] + vel_before * (t - kinks[0]), at + self._gauss(last, t, phase))
+        return ca.if_else(t >= kinks[-1], anchors[-1] + vel_after * (t - kinks[-1]), pos)
 
     def entry_position(self, t):
         """Position at ``0 <= t`` during the entry transient (exact until the exit)."""
-        return self._integrate(t, "entry")
+        return self.position(t, "entry")
 
     def exit_position(self, t):
         """Position at ``t`` at or after the end of the entry transient."""
-        return self._integrate(t, "exit")
+        return self.position(t, "exit")
 
     def time_loss(self):
         """Δ (s): along-track delay of the final motion behind the programme (see the module docstring)."""

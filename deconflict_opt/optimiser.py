@@ -591,7 +591,7 @@ class _DynamicSearch(_Search):
         for bound in (setup.lbx, setup.ubx):
             near = np.isfinite(bound) & (np.abs(x - bound) <= STOP_TOL * np.maximum(1.0, np.abs(bound)))
             x = np.where(near, bound, x)
-        return self.model.feasible(setup, x), self.model.motion(setup, x)
+        return self.model.motion(setup, x)
 
 
 def _recovery(problem: _Problem, nlp, boxes) -> tuple[np.ndarray, np.ndarray, str]:
