@@ -147,19 +147,13 @@ class DynamicNLP(CompiledNLP):
         report += [ca.vertcat(*[d for d, _ in nearest]), ca.vertcat(*[t for _, t in nearest]),
                    ca.horzcat(*[ca.vertcat(*[d for d, _ in c]) for c in sampled]).T,
                    ca.horzcat(*[ca.vertcat(*[t for _, t in c]) for c in sampled]).T]
-        # each UAV's planned positions at POSITION_TIMES times of a window (the entry motion holds until
-        # the exit window, the exit motion from the entry window's end), from its anchors (kinks and
-        # the positions there, evaluated once by the report): one function per UAV and phase, so that
-        # a row's search evaluates its own UAVs in its own window, one kink-free rule per time
-        anchors, self.anchor_slices = [], {}
-        for i in range(n):
-            for phase in ("entry", "exit"):
-                start = sum(a.numel() for a in anchors)
-                anchors.append(_anchor_vector(motions[i], phase))
-                self.anchor_slices[i, phase] = slice(start, start + anchors[-1].numel())
+        # every UAV's planned motion at POSITION_TIMES times of a window (the entry motion holds until
+        # the exit window, the exit motion from the entry window's end), from the anchors (the kinks
+        # and the positions there, given by the report): one kink-free rule per time and UAV
+        anchors = [_anchor_vector(motions[i], phase) for i in range(n) for phase in ("entry", "exit")]
         report.append(ca.vertcat(*anchors))
-        self.tracks = {key: self._track(motions[key[0]], par[key[0]], key[1], x, p, sl.stop - sl.start)
-                       for key, sl in self.anchor_slices.items()}
+        self.tracks = {phase: self._tracks(motions, par, phase, x, p, [a.numel() for a in anchors])
+                       for phase in ("entry", "exit")}
         # windows no longer than needed: a nudge of 1e-8 (the solvers see f ~ 1) on their scaled lengths
         self._compile(x, p, f, p[-1], g, self.regularisation(x))
         self.report = ca.Function("report", [x, p], report + [g], ["x", "p"],
@@ -179,14 +173,28 @@ class DynamicNLP(CompiledNLP):
                       var.get((i, "v_e"), par["v0"]), var.get((i, "t_brake"), 0.0), var[(i, "t_exit")])
 
     @staticmethod
-    def _track(motion, par, phase, x, p, size):
-        """``(x, p, anchors, t) -> positions (2 × POSITION_TIMES)`` of one UAV in one phase."""
-        times, flat = ca.SX.sym("t", POSITION_TIMES), ca.SX.sym("anchors", size)
-        k = size // 3
-        kinks, at = flat[:k], ca.horzcat(flat[k:2 * k], flat[2 * k:]).T
-        positions = [motion.position(t, phase, kinks, at) if motion is not None else _programme(par, t)[0]
-                     for t in ca.vertsplit(times)]
-        return ca.Function(f"track_{phase}", [x, p, flat, times], [ca.horzcat(*positions)], {"cse": True})
+    def _tracks(motions, par, phase, x, p, sizes):
+        """``(x, p, anchors, t) -> (positions, velocities, accelerations)`` of every UAV (rows 2i, 2i + 1)
+        at POSITION_TIMES times ``t`` of a phase; ``anchors`` as the report gives them."""
+        times, flat = ca.SX.sym("t", POSITION_TIMES), ca.SX.sym("anchors", sum(sizes))
+        starts = np.cumsum([0] + sizes)
+        columns = {"position": [], "velocity": [], "acceleration": []}
+        for t in ca.vertsplit(times):
+            pos, vel = [], []
+            for i, (motion, q) in enumerate(zip(motions, par)):
+                if motion is None:
+                    pos.append(_programme(q, t)[0])
+                    vel.append(_programme(q, t)[1])
+                    continue
+                own = flat[starts[2 * i + (phase == "exit")]:starts[2 * i + (phase == "exit") + 1]]
+                k = own.numel() // 3
+                pos.append(motion.position(t, phase, own[:k], ca.horzcat(own[k:2 * k], own[2 * k:]).T))
+                vel.append(motion.velocity(t, phase))
+            columns["position"].append(ca.vertcat(*pos))
+            columns["velocity"].append(ca.vertcat(*vel))
+            columns["acceleration"].append(ca.jacobian(columns["velocity"][-1], t))
+        return ca.Function(f"tracks_{phase}", [x, p, flat, times], [ca.horzcat(*c) for c in columns.values()],
+                           ["x", "p", "anchors", "t"], list(columns), {"cse": True})
 
     @staticmethod
     def _at(motion, par, phase, t):

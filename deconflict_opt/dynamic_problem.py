@@ -27,9 +27,10 @@ SPEED_TOL = 1e-9
 ENTRY_CAP_SHARE = 0.8
 """The entry window is left unsampled when a start's entry transients take at most this share of the
 time before which no pair can close to d (their bound in the NLP is that whole time)."""
-CLOSEST_GRID = POSITION_TIMES
-ZOOMS = 2
-"""Points of each grid, and grids, searching one sample step either side of each row's closest candidate."""
+NEWTON_STEPS = 12
+"""Largest number of steps of the closest-approach search (quadratic convergence takes 2-4)."""
+TIME_TOL = 1e-4
+"""The closest-approach search stops when its Newton steps fall below this share of a sample step."""
 def _row_total(values, a: int, b: int) -> float:
     """A per-UAV bound summed over a row's UAVs (a zone, b < 0, does not move)."""
     return values[a] + (values[b] if b >= 0 else 0.0)
@@ -239,19 +240,19 @@ class DynamicModel:
 
     def closest(self, setup: SolveSetup, motion: dict) -> tuple[np.ndarray, np.ndarray]:
         """Each row's closest approach in the plan: the report's candidates (the window samples and the
-        straight legs' exact closest points), and one sample step either side of each of the row's
-        two lowest local minima among its window samples, searched by two grids and a parabolic step
-        within that window (a pair that is not binding may pass closest between samples, where the
-        samples alone were up to 3e-4 of d_min too far; a pair may dip twice, as when one UAV turns
-        back). A minimum whose samples, less the dip bound, stay above the best distance found is
-        skipped: it cannot be lower."""
+        straight legs' exact closest points), and a safeguarded Newton search for the time the distance
+        is least from each of the row's two lowest local minima among its window samples, within one
+        sample step and the window (a pair that is not binding may pass closest between samples, where
+        the samples alone were up to 3e-4 of d_min too far; a pair may dip twice, as when one UAV turns
+        back). A minimum whose samples, less the dip bound, stay above the report's best is skipped: it
+        cannot be lower. All searches of a window share each evaluation of the tracks."""
         nlp, x = setup.nlp, motion["x"]
         structure = nlp.structure
         distance, when = (a.copy() for a in motion["closest"])
         sample_d, sample_t = motion["samples"]
         count = structure.samples + 1
-        windows = (("entry", "exit") if structure.entry_samples else ("exit",))
-        zones = np.vstack([self.rows["zx"], self.rows["zy"]])
+        windows = ("entry", "exit") if structure.entry_samples else ("exit",)
+        searches = {phase: [] for phase in windows}
         for q, (a, b) in enumerate(structure.rows):
             vbar, abar = (_row_total(self.uav[key], a, b) for key in ("vbar", "abar"))
             minima = []
@@ -260,36 +261,55 @@ class DynamicModel:
                 minima += [(d_w[k], phase, k, d_w, t_w) for k in _lowest_minima(d_w)]
             for d_k, phase, k, d_w, t_w in sorted(minima, key=lambda m: m[0])[:2]:
                 step = (t_w[-1] - t_w[0]) / structure.samples
-                # the dip lemma bounds how far below its samples the distance can fall: a minimum
-                # whose bound cannot beat the best so far is not searched
+                # the dip lemma bounds how far below its samples the distance can fall
                 f = d_w[max(k - 1, 0):k + 2] ** 2
-                if not step > 0.0 or d_k ** 2 - dip_margin(f.max(), vbar, abar, step) >= distance[q] ** 2:
-                    continue
-                span = (max(t_w[k] - step, t_w[0]), min(t_w[k] + step, t_w[-1]))
-                d, t = self._zoom(nlp, setup, x, motion["anchors"], (a, b), phase, zones[:, [q]], span)
-                if d < distance[q]:
-                    distance[q], when[q] = d, t
+                if step > 0.0 and d_k ** 2 - dip_margin(f.max(), vbar, abar, step) < distance[q] ** 2:
+                    searches[phase].append((q, max(t_w[k] - step, t_w[0]), min(t_w[k] + step, t_w[-1]), t_w[k], step))
+        zones = np.column_stack([self.rows["zx"], self.rows["zy"]])
+        for phase, items in searches.items():
+            for first in range(0, len(items), POSITION_TIMES):
+                chunk = np.array(items[first:first + POSITION_TIMES])
+                rows = np.array(structure.rows)[chunk[:, 0].astype(int)]
+                for q, d, t in zip(chunk[:, 0].astype(int), *_newton(nlp.tracks[phase], setup, x, motion["anchors"],
+                                                                      rows, zones[chunk[:, 0].astype(int)], chunk[:, 1:])):
+                    if d < distance[q]:
+                        distance[q], when[q] = d, t
         return distance, when
 
-    @staticmethod
-    def _zoom(nlp, setup, x, anchors, row, phase, zone, span):
-        """Smallest distance of a row's UAVs (or of its UAV and zone) over a time span within a window."""
-        a, b = row
 
-        def track(i, t):
-            return np.array(nlp.tracks[i, phase](x, setup.p, anchors[nlp.anchor_slices[i, phase]], t))
-
-        def gap(t):
-            return np.hypot(*((track(b, t) if b >= 0 else zone) - track(a, t)))
-
-        lo, hi = span
-        for _ in range(ZOOMS):
-            grid = np.linspace(lo, hi, CLOSEST_GRID)
-            values = gap(grid)
-            k = int(np.clip(np.argmin(values), 1, CLOSEST_GRID - 2))
-            lo, hi = grid[k - 1], grid[k + 1]
-        f0, f1, f2 = values[k - 1:k + 2]
-        curvature = f0 - 2.0 * f1 + f2  # the vertex of the parabola through the three lowest points
-        vertex = grid[k] + (0.5 * (grid[k + 1] - grid[k]) * (f0 - f2) / curvature if curvature > 0.0 else 0.0)
-        at_vertex = gap(np.full(CLOSEST_GRID, vertex))[0]
-        return (at_vertex, vertex) if at_vertex < values[k] else (values[k], grid[k])
+def _newton(tracks, setup, x, anchors, rows, zones, spans):
+    """The least distance of each row (UAV pairs ``rows``, or a UAV and its zone centre where the
+    second UAV is < 0) over its span ``(lo, hi, start, sample step)``: safeguarded Newton steps on
+    ``f = |r|²`` (``f' = 2 r·ṙ``, ``f'' = 2 (|ṙ|² + r·r̈)``), a bisection of the bracket kept by the
+    sign of ``f'`` wherever Newton leaves it. Once every step is below :data:`TIME_TOL` of a sample step,
+    the quadratic model's minimum ``f - f'²/(2f'')`` is the answer (its error is of the third order in
+    that step); else the smallest distance evaluated."""
+    lo, hi, t, step = (spans[:, j].copy() for j in range(4))
+    a, b = rows[:, 0], rows[:, 1]
+    zone, j = b < 0, np.arange(t.size)
+    fixed = np.zeros((int(zone.sum()), 3, 2))  # a zone centre: its position, no velocity, no acceleration
+    fixed[:, 0] = zones[zone]
+    best_d, best_t = np.full(t.size, np.inf), t.copy()
+    times = np.zeros(POSITION_TIMES)
+    for _ in range(NEWTON_STEPS):
+        times[:] = t[0]
+        times[:t.size] = t
+        motion = np.stack([np.array(m) for m in tracks(x, setup.p, anchors, times)]).reshape(3, -1, 2, POSITION_TIMES)
+        other = motion[:, np.where(zone, 0, b), :, j]  # (search, position / velocity / acceleration, xy)
+        other[zone] = fixed
+        r, w, acc = (other - motion[:, a, :, j]).transpose(1, 0, 2)
+        f, slope = (r * r).sum(1), 2.0 * (r * w).sum(1)
+        curvature = 2.0 * ((w * w).sum(1) + (r * acc).sum(1))
+        better = f < best_d ** 2
+        best_d, best_t = np.where(better, np.sqrt(f), best_d), np.where(better, t, best_t)
+        hi, lo = np.where(slope > 0.0, np.minimum(hi, t), hi), np.where(slope <= 0.0, np.maximum(lo, t), lo)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            newton = t - slope / curvature
+        inside = (curvature > 0.0) & (newton > lo) & (newton < hi)
+        converged = inside & (np.abs(newton - t) <= TIME_TOL * step)
+        if np.all(converged | (hi - lo <= TIME_TOL * step)):  # (a bracket shrunk to an end of its span)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                model = np.where(converged, np.sqrt(np.maximum(f - 0.25 * slope ** 2 / curvature, 0.0)), np.inf)
+            return np.minimum(model, best_d), np.where(model < best_d, newton, best_t)
+        t = np.where(inside, newton, 0.5 * (lo + hi))
+    return best_d, best_t
