@@ -405,8 +405,8 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
         return _resolution(problem, status, reason, k, sp, float(nlp.objective(
             nlp.decision(wrap_pi(k - course0), sp), problem.parameters(tried[0].sides))), stats, tried)
     objective, motion, res, sides, setup = best
-    warm = {"key": (sides, setup.key), "lam_g": res.lam_g, "lam_x": res.lam_x, "x": res.x, "sides": sides,
-            "laws": setup.laws or None, "exit_lag": setup.key[-1] if model else 1.0, "p": setup.p}
+    warm = {"key": (sides, setup.key), "lam_g": res.lam_g, "lam_x": res.lam_x, "hessian": res.hessian, "x": res.x,
+            "sides": sides, "laws": setup.laws or None, "exit_lag": setup.key[-1] if model else 1.0, "p": setup.p}
     if model:
         motion["closest"] = model.closest(setup, motion)
         return _dynamic_resolution(problem, motion, objective, stats, tried, warm)
@@ -507,7 +507,7 @@ class _Search:
         mult = self.warm if self.warm.get("key") == (sides, setup.key) else {}
         built = setup.nlp.lazy_build_time
         res = self.backend(setup.nlp, setup.x0, setup.p, setup.lbx, setup.ubx, 0.0, mult.get("lam_g"),
-                           mult.get("lam_x"))
+                           mult.get("lam_x"), hessian0=mult.get("hessian"))
         self.iterations += res.iterations
         self.solve_time += res.solve_time  # (the back-ends time their solve, not a first-use build)
         self.build_time += setup.nlp.lazy_build_time - built
@@ -647,13 +647,15 @@ def _recovery(problem: _Problem, nlp, boxes) -> tuple[np.ndarray, np.ndarray, st
 
 
 def _backend(method: Method, qp_solver: str):
+    """``(nlp, x0, p, lbx, ubx, ubg, lam_g0, lam_x0, hessian0=None) -> BackendResult`` of a method
+    (a previous Hessian serves the SQP method only: the others build theirs)."""
     if method is Method.IPOPT:
         from .backends import ipopt
-        return ipopt.solve
+        return lambda *args, hessian0=None: ipopt.solve(*args)
     if method is Method.SQPMETHOD:
         from .backends import ipopt, sqpmethod
 
-        def fast_then_robust(*args):
+        def fast_then_robust(*args, hessian0=None):
             """sqpmethod first; IPOPT from the same start where it fails (its qrqp is less robust),
             and straight away for larger problems, where its dense QPs lose to IPOPT."""
             if args[1].size > SQPMETHOD_MAX_VARS:
@@ -667,4 +669,4 @@ def _backend(method: Method, qp_solver: str):
                                        reason=f"sqpmethod: {first.reason}; ipopt: {second.reason}")
         return fast_then_robust
     from .backends import sqp
-    return lambda *args: sqp.solve(*args, qp_solver=qp_solver)
+    return lambda *args, hessian0=None: sqp.solve(*args, qp_solver=qp_solver, hessian0=hessian0)

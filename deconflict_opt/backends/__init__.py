@@ -27,6 +27,8 @@ class BackendResult:
         Seconds of this solve.
     lam_g, lam_x : ndarray
         Multipliers of the constraints and of the bounds (for warm starts).
+    hessian : ndarray or None
+        The SQP method's last Hessian of the Lagrangian (for its warm starts); None from the others.
     """
 
     x: np.ndarray
@@ -37,3 +39,4 @@ class BackendResult:
     solve_time: float
     lam_g: np.ndarray
     lam_x: np.ndarray
+    hessian: np.ndarray | None = None

@@ -108,9 +108,10 @@ def _second_order_correction(qpsolvers, h, grad, g_new, jac, d, ubg, lo, hi, sol
     return d if sol is None else sol.x
 
 
-def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None, qp_solver: str = "osqp"
-          ) -> BackendResult:
-    """SQP solve of ``min f(x, p) s.t. g(x, p) <= ubg, lbx <= x <= ubx``."""
+def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None, qp_solver: str = "osqp",
+          hessian0: np.ndarray | None = None) -> BackendResult:
+    """SQP solve of ``min f(x, p) s.t. g(x, p) <= ubg, lbx <= x <= ubx``; ``hessian0`` (a previous
+    result's, at a nearby solution) makes the first iteration a chord step."""
     qpsolvers = _qpsolvers()
     if qp_solver not in qpsolvers.available_solvers:
         raise DeconflictError(f"QP solver {qp_solver!r} is not installed; available: {qpsolvers.available_solvers}")
@@ -121,7 +122,8 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
     lam = np.zeros(m) if lam_g0 is None else np.maximum(np.asarray(lam_g0, dtype=float), 0.0)
     penalty = 1.0
     elastic_run = 0
-    hess, chord = None, False
+    chord = hessian0 is not None and np.shape(hessian0) == (x.size, x.size)
+    hess = np.asarray(hessian0, dtype=float) if chord else None
     at_x = None  # (f, g) at x when known
 
     def merit(z, values=None):
@@ -186,4 +188,4 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
     if status is Status.OPTIMAL and float(np.max(g - ubg, initial=0.0)) > FEAS_TOL:
         status, reason = Status.INFEASIBLE, "converged to a point violating the separation constraints"
     return BackendResult(x, nlp.unscaled(float(f.ravel()[0]), x, p), status, reason, it, time.perf_counter() - start,
-                         lam, np.zeros_like(x))
+                         lam, np.zeros_like(x), hess)
