@@ -29,8 +29,9 @@ STEP_TOL = 1e-10          # converged when the step (relative to 1 + |x|) is bel
 FEAS_TOL = 1e-9           # ... and the constraints are violated by less than this (m/s)
 DECREASE_TOL = 1e-10      # ... or the step's predicted decrease, relative to 1 + |f| (f ~ 1: scaled), is below this
 STALL_DECREASE = 1e-7     # ... or the line search stalls on a step predicting less than this (relative)
-CHORD_STEP = 1e-4         # after a full step below this (relative), the next iteration keeps the Hessian: Newton's
-                          # convergence is fast by then, and the Hessian is two thirds of a derivative evaluation
+CHORD_STEP = 1e-2         # after a full step below this (relative), the next iteration keeps the Hessian (a chord
+                          # step: it converges at a rate of about the step since the Hessian's evaluation, and
+                          # the Hessian is two thirds of a derivative evaluation)
 EIG_FLOOR = 1e-8          # smallest Hessian eigenvalue, relative to the largest (and to 1) ...
 ABS_EIG_FLOOR = 1e-4      # ... and at least this: the solvers see f ~ 1 and x ~ 1, and a direction the
                           # objective barely sees (a window's end) must not take a huge step
