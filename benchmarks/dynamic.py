@@ -9,7 +9,8 @@
   ``keep_choice=True``;
 - one NLP solved by IPOPT, by the SQP method and by ``scipy.optimize.minimize(method="SLSQP")`` with
   the same exact gradients, from the same start: cold (the first analytic start's choice) and warm
-  (the re-planning NLP, from the previous solution);
+  (the re-planning NLP, from the previous solution, with its multipliers for IPOPT and the SQP and
+  the SQP's last Hessian);
 - iterations with and without the warm start.
 """
 
@@ -112,12 +113,13 @@ def _replan_row(n, enc, moved, full, method, qp, reps):
 def _nlp_row(n, kind, setup, mult, reps):
     """One NLP from one start (with its multipliers when warm) by each solver, SLSQP included."""
     args = (setup.nlp, setup.x0, setup.p, setup.lbx, setup.ubx, 0.0, mult.get("lam_g"), mult.get("lam_x"))
+    hessian = mult.get("hessian")  # the SQP's own warm start: its last Hessian
     timings = {"ipopt": median_time(lambda: ipopt.solve(*args), reps),
-               "sqp/osqp": median_time(lambda: sqp.solve(*args), reps),
-               "sqp/daqp": median_time(lambda: sqp.solve(*args, qp_solver="daqp"), reps),
+               "sqp/osqp": median_time(lambda: sqp.solve(*args, hessian0=hessian), reps),
+               "sqp/daqp": median_time(lambda: sqp.solve(*args, qp_solver="daqp", hessian0=hessian), reps),
                "SLSQP": median_time(lambda: _slsqp(setup), reps)}
     fastest = min((k for k in timings if k != "SLSQP"), key=timings.get)
-    ours, theirs = sqp.solve(*args, qp_solver="daqp"), _slsqp(setup)
+    ours, theirs = sqp.solve(*args, qp_solver="daqp", hessian0=hessian), _slsqp(setup)
     best, other = ours.objective, float(setup.nlp.objective(theirs.x, setup.p))
     return (f"{n} UAVs: one NLP, {kind} ({setup.x0.size} variables, {setup.nlp.constraints.size1_out(0)} constraints)",
             ", ".join(f"{k} {1e3 * v:.1f} ms" for k, v in timings.items()),

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import sparse
@@ -35,6 +36,7 @@ CHORD_STEP = 1e-2         # after a full step below this (relative), the next it
 EIG_FLOOR = 1e-8          # smallest Hessian eigenvalue, relative to the largest (and to 1) ...
 ABS_EIG_FLOOR = 1e-4      # ... and at least this: the solvers see f ~ 1 and x ~ 1, and a direction the
                           # objective barely sees (a window's end) must not take a huge step
+STALLED = "converged (line search stalled, predicted gain below tolerance)"
 ELASTIC = 1e3             # price of a unit of elastic slack, relative to 1 + |∇f|
 ELASTIC_PATIENCE = 5      # elastic steps in a row before the choice of sides is declared infeasible
 QP_OPTIONS = {"osqp": dict(eps_abs=1e-10, eps_rel=1e-10, polishing=True, max_iter=4000, verbose=False)}
@@ -101,92 +103,169 @@ def _qp_step(qpsolvers, h, grad, g, jac, ubg, lo, hi, solver):
     return sol.x[:n], z, True
 
 
-def _second_order_correction(qpsolvers, h, grad, g_new, jac, d, ubg, lo, hi, solver):
-    """Fletcher's second-order correction: the QP again with each constraint's linearisation shifted
-    by its actual value at x + d (the Maratos effect, and inactive constraints curving across the
-    step); the plain step when that QP has no solution."""
-    sol = _qp(qpsolvers, h, grad, jac, ubg - (g_new - jac @ d), lo, hi, solver)
-    return d if sol is None else sol.x
+@dataclass(frozen=True)
+class _Point:
+    """An iterate and what was evaluated there (f and g as the solvers see them)."""
+
+    x: np.ndarray
+    f: float
+    grad: np.ndarray
+    g: np.ndarray
+    jac: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Step:
+    """A QP step from a point, with what its line search needs."""
+
+    point: _Point
+    d: np.ndarray
+    lam: np.ndarray
+    elastic: bool
+    phi0: float
+    slope: float
+
+    def bound(self, alpha: float) -> float:
+        """Largest merit accepted at ``x + alpha d`` (Armijo)."""
+        return self.phi0 + 1e-4 * alpha * min(self.slope, 0.0)
+
+
+class _Solve:
+    """The state of one SQP solve: the problem, the penalty, the Hessian kept for chord steps."""
+
+    def __init__(self, nlp, p, lbx, ubx, ubg, qp_solver: str, hessian0) -> None:
+        self.qpsolvers = _qpsolvers()
+        if qp_solver not in self.qpsolvers.available_solvers:
+            raise DeconflictError(f"QP solver {qp_solver!r} is not installed; available: "
+                                  f"{self.qpsolvers.available_solvers}")
+        self.nlp, self.p, self.lbx, self.ubx, self.ubg, self.qp_solver = nlp, p, lbx, ubx, ubg, qp_solver
+        self.derivatives, self.first_order = nlp.derivatives, nlp.first_order  # first use builds: build time
+        self.m = nlp.constraints.size1_out(0)
+        self.chord = hessian0 is not None and np.shape(hessian0) == (lbx.size, lbx.size)
+        self.hess = np.asarray(hessian0, dtype=float) if self.chord else None
+        self.penalty = 1.0
+
+    def evaluate(self, x, lam) -> _Point | None:
+        """The derivatives at x (first derivatives only on a chord step); None if any is not finite."""
+        if self.chord:
+            f, grad, g, jac = (np.array(a, dtype=float) for a in self.first_order(x, self.p))
+        else:
+            f, grad, g, jac, h = (np.array(a, dtype=float) for a in self.derivatives(x, self.p, lam))
+            if not np.all(np.isfinite(h)):
+                return None
+            self.hess = _positive_definite(h.reshape(x.size, x.size))
+        if not all(np.all(np.isfinite(a)) for a in (f, grad, g, jac)):
+            return None
+        return _Point(x, float(f.ravel()[0]), grad.ravel(), g.ravel(), jac.reshape(self.m, x.size))
+
+    def merit(self, f: float, g) -> float:
+        return f + self.penalty * float(np.sum(np.maximum(0.0, np.ravel(g) - self.ubg)))
+
+    def merit_at(self, z) -> tuple[float, np.ndarray]:
+        f, g = (np.array(a, dtype=float).ravel() for a in self.nlp.values(z, self.p))
+        return self.merit(float(f[0]), g), g
+
+    def qp(self, h, grad, jac, rhs, x):
+        return _qp(self.qpsolvers, h, grad, jac, rhs, self.lbx - x, self.ubx - x, self.qp_solver)
+
+    def step(self, point: _Point):
+        """The QP step from a point (its multipliers, whether elastic), or None if the QP failed."""
+        return _qp_step(self.qpsolvers, self.hess, point.grad, point.g, point.jac, self.ubg, self.lbx - point.x,
+                        self.ubx - point.x, self.qp_solver)
+
+    def search(self, step: _Step, lam) -> tuple[np.ndarray, np.ndarray, bool]:
+        """The next iterate and multipliers after a line search, and whether the search stalled on a step
+        predicting a gain below tolerance at a feasible point (the merit cannot resolve what is left to
+        gain, rounding or kinks: converged, the iterate and its QP multipliers are the answer)."""
+        d, alpha = self.line_search(step)
+        point = step.point
+        if alpha <= 1e-6 and abs(float(point.grad @ d)) <= STALL_DECREASE * (1.0 + abs(point.f)) \
+                and float(np.max(point.g - self.ubg, initial=0.0)) <= FEAS_TOL:
+            return point.x, step.lam, True
+        return np.clip(point.x + alpha * d, self.lbx, self.ubx), (1.0 - alpha) * lam + alpha * step.lam, False
+
+    def line_search(self, step: _Step) -> tuple[np.ndarray, float]:
+        """Step length on the merit function from ``step.point``: the full step, Fletcher's second-order
+        correction where it fails (the QP again with each constraint's linearisation shifted by its value at
+        x + d: the Maratos effect, and inactive constraints curving across the step), then halving."""
+        x, d = step.point.x, step.d
+        trial, g_new = self.merit_at(x + d)
+        if trial > step.bound(1.0) and not step.elastic:
+            sol = self.qp(self.hess, step.point.grad, step.point.jac, self.ubg - (g_new - step.point.jac @ d), x)
+            if sol is not None:
+                corrected_merit, _ = self.merit_at(x + sol.x)
+                if corrected_merit <= step.bound(1.0):
+                    d, trial = sol.x, corrected_merit
+        alpha = 1.0
+        while trial > step.bound(alpha) and alpha > 1e-10:
+            alpha *= 0.5
+            trial, _ = self.merit_at(x + alpha * d)
+        return d, alpha
 
 
 def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None, qp_solver: str = "osqp",
           hessian0: np.ndarray | None = None) -> BackendResult:
     """SQP solve of ``min f(x, p) s.t. g(x, p) <= ubg, lbx <= x <= ubx``; ``hessian0`` (a previous
-    result's, at a nearby solution) makes the first iteration a chord step."""
-    qpsolvers = _qpsolvers()
-    if qp_solver not in qpsolvers.available_solvers:
-        raise DeconflictError(f"QP solver {qp_solver!r} is not installed; available: {qpsolvers.available_solvers}")
-    derivatives, first_order = nlp.derivatives, nlp.first_order  # built on first use: build time, not solve time
+    result's, at a nearby solution) makes the first iteration a chord step.
+
+    A small full step before a chord step is taken at once and its merit checked with the next
+    evaluation, which gives f and g anyway; where it fails, the line search runs from the step's
+    start as usual (one chord evaluation lost): the iterates are those of the plain method."""
+    run = _Solve(nlp, p, lbx, ubx, ubg, qp_solver, hessian0)
     start = time.perf_counter()
     x = np.clip(np.asarray(x0, dtype=float), lbx, ubx)
-    m = nlp.constraints.size1_out(0)
-    lam = np.zeros(m) if lam_g0 is None else np.maximum(np.asarray(lam_g0, dtype=float), 0.0)
-    penalty = 1.0
-    elastic_run = 0
-    chord = hessian0 is not None and np.shape(hessian0) == (x.size, x.size)
-    hess = np.asarray(hessian0, dtype=float) if chord else None
-    at_x = None  # (f, g) at x when known
-
-    def merit(z, values=None):
-        f_z, g_z = values if values is not None else (np.array(a, dtype=float) for a in nlp.values(z, p))
-        return float(f_z.ravel()[0]) + penalty * float(np.sum(np.maximum(0.0, g_z.ravel() - ubg)))
-
+    lam = np.zeros(run.m) if lam_g0 is None else np.maximum(np.asarray(lam_g0, dtype=float), 0.0)
+    elastic_run, point, unchecked = 0, None, None
     status, reason, it = Status.ITERATION_LIMIT, f"no convergence in {MAX_ITER} iterations", MAX_ITER
     for k in range(MAX_ITER):
-        if chord:  # the last Hessian again: only the first derivatives are evaluated
-            f, grad, g, jac = (np.array(a, dtype=float) for a in first_order(x, p))
-        else:
-            f, grad, g, jac, h = (np.array(a, dtype=float) for a in derivatives(x, p, lam))
-        grad, g = grad.ravel(), g.ravel()
-        at_x = (f, g)
-        if not all(np.all(np.isfinite(a)) for a in (f, grad, g, jac) + (() if chord else (h,))):
+        point = run.evaluate(x, lam)
+        if point is None:
             status, reason, it = Status.NUMERICAL_ERROR, "non-finite derivatives", k
             break
-        jac = jac.reshape(m, x.size)
-        if not chord:
-            hess = _positive_definite(h.reshape(x.size, x.size))
-        step = _qp_step(qpsolvers, hess, grad, g, jac, ubg, lbx - x, ubx - x, qp_solver)
-        if step is None:
+        if unchecked is not None:
+            (step, lam_before), unchecked = unchecked, None
+            if run.merit(point.f, point.g) > step.bound(1.0):  # back to where the step started
+                run.chord = False
+                x, lam, stalled = run.search(step, lam_before)
+                if stalled:
+                    point = step.point
+                    status, reason, it = Status.OPTIMAL, STALLED, k
+                    break
+                point = None
+                continue
+        qp = run.step(point)
+        if qp is None:
             status, reason, it = Status.NUMERICAL_ERROR, f"QP subproblem failed ({qp_solver})", k
             break
-        d, lam_qp, elastic = step
+        d, lam_qp, elastic = qp
         elastic_run = elastic_run + 1 if elastic else 0
         if elastic_run > ELASTIC_PATIENCE:
             status, reason, it = Status.INFEASIBLE, (f"linearised separation constraints infeasible for "
                                                      f"{elastic_run} iterations in a row"), k
             break
-        violation = float(np.max(g - ubg, initial=0.0))
+        violation = float(np.max(point.g - ubg, initial=0.0))
         size = float(np.max(np.abs(d), initial=0.0)) / (1.0 + float(np.max(np.abs(x), initial=0.0)))
-        flat = abs(float(grad @ d)) <= DECREASE_TOL * (1.0 + abs(float(f.ravel()[0])))  # nothing left to gain
+        flat = abs(float(point.grad @ d)) <= DECREASE_TOL * (1.0 + abs(point.f))  # nothing left to gain
         if (size <= STEP_TOL or flat) and violation <= FEAS_TOL:
             lam = lam_qp  # (a zero step is a KKT point whatever the Hessian: a chord step may decide it)
             status, reason, it = Status.OPTIMAL, "converged", k
             break
-        penalty = max(penalty, 1.5 * float(np.max(lam_qp, initial=0.0)))
-        phi0 = merit(x, (f, g))  # f and g at x came with the derivatives
-        slope = float(grad @ d) - penalty * float(np.sum(np.maximum(0.0, g - ubg)))
-        f_new, g_new = (np.array(a, dtype=float).ravel() for a in nlp.values(x + d, p))
-        alpha, trial = 1.0, merit(x + d, (f_new, g_new))
-        if trial > phi0 + 1e-4 * min(slope, 0.0) and not elastic:
-            corrected = _second_order_correction(qpsolvers, hess, grad, g_new, jac, d, ubg, lbx - x, ubx - x, qp_solver)
-            corrected_merit = merit(x + corrected)
-            if corrected_merit <= phi0 + 1e-4 * min(slope, 0.0):
-                d, trial = corrected, corrected_merit
-        while trial > phi0 + 1e-4 * alpha * min(slope, 0.0) and alpha > 1e-10:
-            alpha *= 0.5
-            trial = merit(x + alpha * d)
-        if alpha <= 1e-6 and abs(float(grad @ d)) <= STALL_DECREASE * (1.0 + abs(float(f.ravel()[0]))) \
-                and violation <= FEAS_TOL:
-            lam = lam_qp  # the merit cannot resolve what is left to gain (rounding, kinks): done
-            status, reason, it = Status.OPTIMAL, "converged (line search stalled, predicted gain below tolerance)", k
+        run.penalty = max(run.penalty, 1.5 * float(np.max(lam_qp, initial=0.0)))
+        step = _Step(point, d, lam_qp, elastic, run.merit(point.f, point.g),
+                     float(point.grad @ d) - run.penalty * float(np.sum(np.maximum(0.0, point.g - ubg))))
+        run.chord = not elastic and size <= CHORD_STEP  # the next iteration keeps the Hessian
+        if run.chord:
+            unchecked, x, lam, point = (step, lam), np.clip(x + d, lbx, ubx), lam_qp, None
+            continue
+        x, lam, stalled = run.search(step, lam)
+        if stalled:
+            status, reason, it = Status.OPTIMAL, STALLED, k
             break
-        x = np.clip(x + alpha * d, lbx, ubx)
-        lam = (1.0 - alpha) * lam + alpha * lam_qp
-        at_x = None
-        chord = alpha == 1.0 and not elastic and size <= CHORD_STEP
-    f, g = at_x if at_x is not None else (np.array(a, dtype=float) for a in nlp.values(x, p))
-    g = g.ravel()
-    if status is Status.OPTIMAL and float(np.max(g - ubg, initial=0.0)) > FEAS_TOL:
+        point = None
+    if point is None:
+        f, g = (np.array(a, dtype=float).ravel() for a in nlp.values(x, p))
+        point = _Point(x, float(f[0]), None, g, None)
+    if status is Status.OPTIMAL and float(np.max(point.g - ubg, initial=0.0)) > FEAS_TOL:
         status, reason = Status.INFEASIBLE, "converged to a point violating the separation constraints"
-    return BackendResult(x, nlp.unscaled(float(f.ravel()[0]), x, p), status, reason, it, time.perf_counter() - start,
-                         lam, np.zeros_like(x), hess)
+    return BackendResult(x, nlp.unscaled(point.f, x, p), status, reason, it, time.perf_counter() - start,
+                         lam, np.zeros_like(x), run.hess)
