@@ -174,8 +174,9 @@ class DynamicNLP(CompiledNLP):
 
     @staticmethod
     def _tracks(motions, par, phase, x, p, sizes):
-        """``(x, p, anchors, t) -> (positions, velocities, accelerations)`` of every UAV (rows 2i, 2i + 1)
-        at POSITION_TIMES times ``t`` of a phase; ``anchors`` as the report gives them."""
+        """``(x, p, anchors, t) ->`` the positions, velocities and accelerations of every UAV (rows 2i,
+        2i + 1 of each of the three blocks) at POSITION_TIMES times ``t`` of a phase; ``anchors`` as the
+        report gives them."""
         times, flat = ca.SX.sym("t", POSITION_TIMES), ca.SX.sym("anchors", sum(sizes))
         starts = np.cumsum([0] + sizes)
         columns = {"position": [], "velocity": [], "acceleration": []}
@@ -193,8 +194,8 @@ class DynamicNLP(CompiledNLP):
             columns["position"].append(ca.vertcat(*pos))
             columns["velocity"].append(ca.vertcat(*vel))
             columns["acceleration"].append(ca.jacobian(columns["velocity"][-1], t))
-        return ca.Function(f"tracks_{phase}", [x, p, flat, times], [ca.horzcat(*c) for c in columns.values()],
-                           ["x", "p", "anchors", "t"], list(columns), {"cse": True})
+        return ca.Function(f"tracks_{phase}", [x, p, flat, times], [ca.vertcat(*[ca.horzcat(*c) for c in columns.values()])],
+                           ["x", "p", "anchors", "t"], ["motion"], {"cse": True})
 
     @staticmethod
     def _at(motion, par, phase, t):

@@ -294,7 +294,7 @@ def _newton(tracks, setup, x, anchors, rows, zones, spans):
     for _ in range(NEWTON_STEPS):
         times[:] = t[0]
         times[:t.size] = t
-        motion = np.stack([np.array(m) for m in tracks(x, setup.p, anchors, times)]).reshape(3, -1, 2, POSITION_TIMES)
+        motion = np.array(tracks(x, setup.p, anchors, times)).reshape(3, -1, 2, POSITION_TIMES)
         other = motion[:, np.where(zone, 0, b), :, j]  # (search, position / velocity / acceleration, xy)
         other[zone] = fixed
         r, w, acc = (other - motion[:, a, :, j]).transpose(1, 0, 2)
