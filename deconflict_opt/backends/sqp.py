@@ -8,7 +8,8 @@ with ``H`` the exact Hessian of the Lagrangian made positive definite (eigenvalu
 takes a backtracking step on the l1 merit function ``f + μ Σ max(0, g - ubg)``. The elastic
 slacks keep every subproblem feasible when the linearisation is not. Once the full steps are small
 (:data:`CHORD_STEP`), the last Hessian serves again (a chord step), which is how the last, converging
-iterations save most of a derivative evaluation each: a zero step is a KKT point whatever ``H``.
+iterations save most of a derivative evaluation each: a zero step is a KKT point whatever ``H``. Such
+a small step is taken at once and its merit checked by the next evaluation, which gives f and g anyway.
 """
 
 from __future__ import annotations
@@ -30,20 +31,21 @@ STEP_TOL = 1e-10          # converged when the step (relative to 1 + |x|) is bel
 FEAS_TOL = 1e-9           # ... and the constraints are violated by less than this (m/s)
 DECREASE_TOL = 1e-10      # ... or the step's predicted decrease, relative to 1 + |f| (f ~ 1: scaled), is below this
 STALL_DECREASE = 1e-7     # ... or the line search stalls on a step predicting less than this (relative)
+STALLED = "converged (line search stalled, predicted gain below tolerance)"
 CHORD_STEP = 1e-2         # after a full step below this (relative), the next iteration keeps the Hessian (a chord
                           # step: it converges at a rate of about the step since the Hessian's evaluation, and
                           # the Hessian is two thirds of a derivative evaluation)
 EIG_FLOOR = 1e-8          # smallest Hessian eigenvalue, relative to the largest (and to 1) ...
 ABS_EIG_FLOOR = 1e-4      # ... and at least this: the solvers see f ~ 1 and x ~ 1, and a direction the
                           # objective barely sees (a window's end) must not take a huge step
-STALLED = "converged (line search stalled, predicted gain below tolerance)"
 ELASTIC = 1e3             # price of a unit of elastic slack, relative to 1 + |∇f|
 ELASTIC_PATIENCE = 5      # elastic steps in a row before the choice of sides is declared infeasible
 QP_OPTIONS = {"osqp": dict(eps_abs=1e-10, eps_rel=1e-10, polishing=True, max_iter=4000, verbose=False)}
-SPARSE = {"osqp"}
-FALLBACK = "daqp"
-"""Back-ends that take sparse matrices (qpsolvers would convert, with a warning, on every call)."""
 """Tight tolerances for OSQP (ADMM): its defaults (1e-3) would stall the outer iteration."""
+SPARSE = {"osqp"}
+"""Back-ends that take sparse matrices (qpsolvers would convert, with a warning, on every call)."""
+FALLBACK = "daqp"
+"""The active-set back-end that retries a subproblem OSQP did not solve."""
 
 
 def _qpsolvers():
