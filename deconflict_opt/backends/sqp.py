@@ -5,8 +5,10 @@ Each iteration solves the elastic QP
     min ½ dᵀ H d + ∇fᵀ d + ρ Σ s   s.t.  g + J d <= ubg + s,  s >= 0,  lbx <= x + d <= ubx
 
 with ``H`` the exact Hessian of the Lagrangian made positive definite (eigenvalue floor), then
-takes a backtracking step on the l1 merit function ``f + μ Σ max(0, g - ubg)``. The elastic
-slacks keep every subproblem feasible when the linearisation is not. Once the full steps are small
+takes a backtracking step on the l1 merit function ``f + μ Σ max(0, g - ubg)``: along the arc
+``x + α d + α² (c - d)`` from the QP step ``d`` to its second-order correction ``c`` when the full
+step is rejected (Fletcher's curvilinear search). The elastic slacks keep every subproblem feasible
+when the linearisation is not. Once the full steps are small
 (:data:`CHORD_STEP`), the last Hessian serves again (a chord step), which is how the last, converging
 iterations save most of a derivative evaluation each: a zero step is a KKT point whatever ``H``. Such
 a small step is taken at once and its merit checked by the next evaluation, which gives f and g anyway.
@@ -40,8 +42,13 @@ ABS_EIG_FLOOR = 1e-4      # ... and at least this: the solvers see f ~ 1 and x ~
                           # objective barely sees (a window's end) must not take a huge step
 ELASTIC = 1e3             # price of a unit of elastic slack, relative to 1 + |∇f|
 ELASTIC_PATIENCE = 5      # elastic steps in a row before the choice of sides is declared infeasible
-QP_OPTIONS = {"osqp": dict(eps_abs=1e-10, eps_rel=1e-10, polishing=True, max_iter=4000, verbose=False)}
-"""Tight tolerances for OSQP (ADMM): its defaults (1e-3) would stall the outer iteration."""
+MAX_SOC = 4               # second-order corrections per iteration (IPOPT's max_soc) ...
+KAPPA_SOC = 0.99          # ... each to cut the constraint violation at least by this factor (IPOPT's kappa_soc)
+QP_OPTIONS = {"osqp": dict(eps_abs=1e-10, eps_rel=1e-10, polishing=True, max_iter=4000, verbose=False),
+              "daqp": dict(primal_tol=1e-12)}
+"""Tight tolerances: OSQP's (ADMM) defaults (1e-3) would stall the outer iteration, and daqp's primal
+tolerance (1e-6) lets a step break its linearised constraints by more than FEAS_TOL, so that the step
+meant to restore feasibility cannot."""
 SPARSE = {"osqp"}
 """Back-ends that take sparse matrices (qpsolvers would convert, with a warning, on every call)."""
 FALLBACK = "daqp"
@@ -161,7 +168,7 @@ class _Solve:
         return _Point(x, float(f.ravel()[0]), grad.ravel(), g.ravel(), jac.reshape(self.m, x.size))
 
     def merit(self, f: float, g) -> float:
-        return f + self.penalty * float(np.sum(np.maximum(0.0, np.ravel(g) - self.ubg)))
+        return f + self.penalty * _violation(g, self.ubg)
 
     def merit_at(self, z) -> tuple[float, np.ndarray]:
         f, g = (np.array(a, dtype=float).ravel() for a in self.nlp.values(z, self.p))
@@ -179,30 +186,61 @@ class _Solve:
         """The next iterate and multipliers after a line search, and whether the search stalled on a step
         predicting a gain below tolerance at a feasible point (the merit cannot resolve what is left to
         gain, rounding or kinks: converged, the iterate and its QP multipliers are the answer)."""
-        d, alpha = self.line_search(step)
+        move, alpha = self.line_search(step)
         point = step.point
-        if alpha <= 1e-6 and abs(float(point.grad @ d)) <= STALL_DECREASE * (1.0 + abs(point.f)) \
+        if alpha <= 1e-6 and abs(float(point.grad @ step.d)) <= STALL_DECREASE * (1.0 + abs(point.f)) \
                 and float(np.max(point.g - self.ubg, initial=0.0)) <= FEAS_TOL:
             return point.x, step.lam, True
-        return np.clip(point.x + alpha * d, self.lbx, self.ubx), (1.0 - alpha) * lam + alpha * step.lam, False
+        return np.clip(point.x + move, self.lbx, self.ubx), (1.0 - alpha) * lam + alpha * step.lam, False
 
     def line_search(self, step: _Step) -> tuple[np.ndarray, float]:
-        """Step length on the merit function from ``step.point``: the full step, Fletcher's second-order
-        correction where it fails (the QP again with each constraint's linearisation shifted by its value at
-        x + d: the Maratos effect, and inactive constraints curving across the step), then halving."""
+        """The move from ``step.point`` on the merit function, and its step length ``α``: the full step;
+        where it fails, the second-order corrections (:meth:`corrections`); then halving ``α`` along the
+        arc ``α d + α² (c - d)`` to the last correction ``c`` that helped (Fletcher's curvilinear search:
+        the bend follows the constraints' curvature, which grows like α², so that a shortened step along
+        a curved constraint stays on it; the arc is a convex combination of x, x + d and x + c, within
+        the bounds)."""
         x, d = step.point.x, step.d
         trial, g_new = self.merit_at(x + d)
+        bend = np.zeros_like(d)
         if trial > step.bound(1.0) and not step.elastic:
-            sol = self.qp(self.hess, step.point.grad, step.point.jac, self.ubg - (g_new - step.point.jac @ d), x)
-            if sol is not None:
-                corrected_merit, _ = self.merit_at(x + sol.x)
-                if corrected_merit <= step.bound(1.0):
-                    d, trial = sol.x, corrected_merit
+            corrected, value = self.corrections(step, g_new)
+            if value is not None:
+                bend, trial = corrected - d, value
         alpha = 1.0
         while trial > step.bound(alpha) and alpha > 1e-10:
             alpha *= 0.5
-            trial, _ = self.merit_at(x + alpha * d)
-        return d, alpha
+            trial, _ = self.merit_at(x + alpha * d + alpha ** 2 * bend)
+        return alpha * d + alpha ** 2 * bend, alpha
+
+    def corrections(self, step: _Step, g_new) -> tuple[np.ndarray, float | None]:
+        """Fletcher's second-order correction, repeated as IPOPT does: the QP again with each constraint's
+        linearisation shifted by its value at the last trial step (the Maratos effect, and constraints
+        curving across the step), at most :data:`MAX_SOC` times while each trial cuts the violation by
+        :data:`KAPPA_SOC`. A long step along a nearly flat objective can leave a curved constraint by
+        more than it gains, and one correction cuts that only about tenfold.
+
+        Returns the first corrected step that passes the Armijo test, else the last one that cut the
+        violation (``step.d`` if none did), and the merit there (None for ``step.d``)."""
+        point, bound = step.point, step.bound(1.0)
+        best, value, violation = step.d, None, _violation(g_new, self.ubg)
+        for _ in range(MAX_SOC):
+            sol = self.qp(self.hess, point.grad, point.jac, self.ubg - (g_new - point.jac @ best), point.x)
+            if sol is None:
+                break
+            trial, g_trial = self.merit_at(point.x + sol.x)
+            cut = _violation(g_trial, self.ubg)
+            if trial > bound and cut > KAPPA_SOC * violation:
+                break  # the corrections no longer converge
+            best, value, violation, g_new = sol.x, trial, cut, g_trial
+            if trial <= bound:
+                break
+        return best, value
+
+
+def _violation(g, ubg) -> float:
+    """The l1 constraint violation (the merit function's)."""
+    return float(np.sum(np.maximum(0.0, np.ravel(g) - ubg)))
 
 
 def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None, qp_solver: str = "osqp",
@@ -254,7 +292,7 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
             break
         run.penalty = max(run.penalty, 1.5 * float(np.max(lam_qp, initial=0.0)))
         step = _Step(point, d, lam_qp, elastic, run.merit(point.f, point.g),
-                     float(point.grad @ d) - run.penalty * float(np.sum(np.maximum(0.0, point.g - ubg))))
+                     float(point.grad @ d) - run.penalty * _violation(point.g, ubg))
         run.chord = not elastic and size <= CHORD_STEP  # the next iteration keeps the Hessian
         if run.chord:
             unchecked, x, lam, point = (step, lam), np.clip(x + d, lbx, ubx), lam_qp, None
