@@ -179,23 +179,21 @@ class DynamicNLP(CompiledNLP):
         report gives them."""
         times, flat = ca.SX.sym("t", POSITION_TIMES), ca.SX.sym("anchors", sum(sizes))
         starts = np.cumsum([0] + sizes)
-        columns = {"position": [], "velocity": [], "acceleration": []}
+
+        def state(i, t):  # position and velocity of UAV i at t
+            if motions[i] is None:
+                return _programme(par[i], t)
+            own = flat[starts[2 * i + (phase == "exit")]:starts[2 * i + 1 + (phase == "exit")]]
+            k = own.numel() // 3
+            return (motions[i].position(t, phase, own[:k], ca.horzcat(own[k:2 * k], own[2 * k:]).T),
+                    motions[i].velocity(t, phase))
+
+        columns = []
         for t in ca.vertsplit(times):
-            pos, vel = [], []
-            for i, (motion, q) in enumerate(zip(motions, par)):
-                if motion is None:
-                    pos.append(_programme(q, t)[0])
-                    vel.append(_programme(q, t)[1])
-                    continue
-                own = flat[starts[2 * i + (phase == "exit")]:starts[2 * i + (phase == "exit") + 1]]
-                k = own.numel() // 3
-                pos.append(motion.position(t, phase, own[:k], ca.horzcat(own[k:2 * k], own[2 * k:]).T))
-                vel.append(motion.velocity(t, phase))
-            columns["position"].append(ca.vertcat(*pos))
-            columns["velocity"].append(ca.vertcat(*vel))
-            columns["acceleration"].append(ca.jacobian(columns["velocity"][-1], t))
-        return ca.Function(f"tracks_{phase}", [x, p, flat, times], [ca.vertcat(*[ca.horzcat(*c) for c in columns.values()])],
-                           ["x", "p", "anchors", "t"], ["motion"], {"cse": True})
+            pos, vel = (ca.vertcat(*c) for c in zip(*[state(i, t) for i in range(len(motions))]))
+            columns.append(ca.vertcat(pos, vel, ca.jacobian(vel, t)))
+        return ca.Function(f"tracks_{phase}", [x, p, flat, times], [ca.horzcat(*columns)], ["x", "p", "anchors", "t"],
+                           ["motion"], {"cse": True})
 
     @staticmethod
     def _at(motion, par, phase, t):
@@ -256,8 +254,7 @@ def _anchor_vector(motion, phase):
     if motion is None:
         return ca.SX(0, 1)
     at = motion.anchors(phase)
-    kinks = motion.entry_kinks if phase == "entry" else motion.exit_kinks
-    return ca.vertcat(*kinks, *[a[0] for a in at], *[a[1] for a in at])
+    return ca.vertcat(*motion.kinks(phase), *[a[0] for a in at], *[a[1] for a in at])
 
 
 def _row_sum(par, a, b, key):

@@ -208,11 +208,14 @@ class Motion:
         k = self.course(t, phase)
         return self.speed(t, phase) * ca.vertcat(ca.sin(k), ca.cos(k))
 
+    def kinks(self, phase: str) -> list:
+        """The kinks of a phase ("entry" or "exit"), sorted."""
+        return self.entry_kinks if phase == "entry" else self.exit_kinks
+
     def _phase(self, phase: str):
         """A phase's kinks and the velocities before its first and after its last kink."""
-        if phase == "entry":
-            return self.entry_kinks, self.vel0, self.vel_e
-        return self.exit_kinks, self.vel_e, self.vel0
+        before, after = (self.vel0, self.vel_e) if phase == "entry" else (self.vel_e, self.vel0)
+        return self.kinks(phase), before, after
 
     def anchors(self, phase: str) -> list:
         """Positions at a phase's kinks: from the straight motion before the first, then ∫ v over
