@@ -34,6 +34,8 @@ from validation.dynamic import encounter
 RESULTS = Path(__file__).with_name("results") / "dynamic.txt"
 SEEDS = {2: 2, 3: 5}
 """Seeds of validation.dynamic giving encounters of the paper vehicle with 2 and 3 UAVs."""
+REPLAN_REPS = 51
+"""Repeats of a re-planning solve (a few ms each: enough for a median the machine's noise barely moves)."""
 
 
 def _one_nlp(enc):
@@ -104,7 +106,7 @@ def _replan_row(n, enc, moved, full, method, qp, reps):
     def replan():
         return solve(moved, method=method, qp_solver=qp, warm_start=previous, keep_choice=True)
 
-    again, latency = replan(), median_time(replan, reps)
+    again, latency = replan(), median_time(replan, REPLAN_REPS)
     return (f"{n} UAVs: re-planning solve, {method}" + (f"/{qp}" if method == "sqp" else ""),
             f"median {1e3 * latency:.1f} ms", f"{again.stats.iterations} iterations, {again.stats.starts} start; "
             f"objective / full enumeration's - 1 = {again.objective / full.objective - 1:.1e}; target 5 ms")
