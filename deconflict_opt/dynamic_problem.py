@@ -265,13 +265,13 @@ class DynamicModel:
                 f = d_w[max(k - 1, 0):k + 2] ** 2
                 if step > 0.0 and d_k ** 2 - dip_margin(f.max(), vbar, abar, step) < distance[q] ** 2:
                     searches[phase].append((q, max(t_w[k] - step, t_w[0]), min(t_w[k] + step, t_w[-1]), t_w[k], step))
-        zones = np.column_stack([self.rows["zx"], self.rows["zy"]])
+        rows, zones = np.array(structure.rows), np.column_stack([self.rows["zx"], self.rows["zy"]])
         for phase, items in searches.items():
             for first in range(0, len(items), POSITION_TIMES):
                 chunk = np.array(items[first:first + POSITION_TIMES])
-                rows = np.array(structure.rows)[chunk[:, 0].astype(int)]
-                for q, d, t in zip(chunk[:, 0].astype(int), *_newton(nlp.tracks[phase], setup, x, motion["anchors"],
-                                                                      rows, zones[chunk[:, 0].astype(int)], chunk[:, 1:])):
+                row = chunk[:, 0].astype(int)
+                found = _newton(nlp.tracks[phase], setup, x, motion["anchors"], rows[row], zones[row], chunk[:, 1:])
+                for q, d, t in zip(row, *found):
                     if d < distance[q]:
                         distance[q], when[q] = d, t
         return distance, when
@@ -309,7 +309,7 @@ def _newton(tracks, setup, x, anchors, rows, zones, spans):
         converged = inside & (np.abs(newton - t) <= TIME_TOL * step)
         if np.all(converged | (hi - lo <= TIME_TOL * step)):  # (a bracket shrunk to an end of its span)
             with np.errstate(divide="ignore", invalid="ignore"):
-                model = np.where(converged, np.sqrt(np.maximum(f - 0.25 * slope ** 2 / curvature, 0.0)), np.inf)
+                model = np.where(converged, np.sqrt(np.maximum(f - 0.5 * slope ** 2 / curvature, 0.0)), np.inf)
             return np.minimum(model, best_d), np.where(model < best_d, newton, best_t)
         t = np.where(inside, newton, 0.5 * (lo + hi))
     return best_d, best_t
