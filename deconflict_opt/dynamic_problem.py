@@ -283,7 +283,8 @@ def _newton(tracks, setup, x, anchors, rows, zones, spans):
     ``f = |r|²`` (``f' = 2 r·ṙ``, ``f'' = 2 (|ṙ|² + r·r̈)``), a bisection of the bracket kept by the
     sign of ``f'`` wherever Newton leaves it. Once every step is below :data:`TIME_TOL` of a sample step,
     the quadratic model's minimum ``f - f'²/(2f'')`` is the answer (its error is of the third order in
-    that step); else the smallest distance evaluated."""
+    that step); else the smallest distance evaluated. A span's ends are samples, whose distances the
+    caller has among its candidates: a minimum at an end is theirs."""
     lo, hi, t, step = (spans[:, j].copy() for j in range(4))
     a, b = rows[:, 0], rows[:, 1]
     zone, j = b < 0, np.arange(t.size)
