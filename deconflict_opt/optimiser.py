@@ -191,8 +191,9 @@ class _Problem:
         """Closest approach of every constraint row over its required distance (d_min or zone radius)."""
         d, _ = self.separations(k, speed)
         ratios = [d[a, b] / self.encounter.d_min for a, b in self.structure.pairs]
-        zd, _ = self.zone_clearances(k, speed)
-        ratios += [zd[i, j] / z.radius for j, z in enumerate(self.zones) for i in range(len(self.names))]
+        if self.zones:
+            zd, _ = self.zone_clearances(k, speed)
+            ratios += [zd[i, j] / z.radius for j, z in enumerate(self.zones) for i in range(len(self.names))]
         return np.array(ratios)
 
     def zone_clearances(self, k, speed):
