@@ -36,7 +36,7 @@ import casadi as ca
 import numpy as np
 
 from .dynamics import Motion, MotionKind
-from .formulation import CompiledNLP, SeparationRows, compiled
+from .formulation import Buffered, CompiledNLP, SeparationRows, compiled
 
 UAV_PARAMETERS = ("x0", "y0", "k0", "v0", "omega", "tau", "kdrag", "v_p", "accel", "sigma",
                   "wk", "wv", "wt", "vbar", "abar")
@@ -156,10 +156,10 @@ class DynamicNLP(CompiledNLP):
                        for phase in ("entry", "exit")}
         # windows no longer than needed: a nudge of 1e-8 (the solvers see f ~ 1) on their scaled lengths
         self._compile(x, p, f, p[-1], g, self.regularisation(x))
-        self.report = ca.Function("report", [x, p], report + [g], ["x", "p"],
-                                  ["time_loss", "offset", "entry_end", "exit_end", "evasion_start",
-                                   "evasion_velocity", "closest_distance", "closest_time", "sample_distance",
-                                   "sample_time", "anchors", "g"])
+        self.report = Buffered(ca.Function("report", [x, p], report + [g], ["x", "p"],
+                                           ["time_loss", "offset", "entry_end", "exit_end", "evasion_start",
+                                            "evasion_velocity", "closest_distance", "closest_time",
+                                            "sample_distance", "sample_time", "anchors", "g"]))
 
     def regularisation(self, x):
         """The windows' nudge (their scaled lengths; numbers or CasADi)."""
@@ -192,8 +192,8 @@ class DynamicNLP(CompiledNLP):
         for t in ca.vertsplit(times):
             pos, vel = (ca.vertcat(*c) for c in zip(*[state(i, t) for i in range(len(motions))]))
             columns.append(ca.vertcat(pos, vel, ca.jacobian(vel, t)))
-        return ca.Function(f"tracks_{phase}", [x, p, flat, times], [ca.horzcat(*columns)], ["x", "p", "anchors", "t"],
-                           ["motion"], {"cse": True})
+        return Buffered(ca.Function(f"tracks_{phase}", [x, p, flat, times], [ca.horzcat(*columns)],
+                                    ["x", "p", "anchors", "t"], ["motion"], {"cse": True}))
 
     @staticmethod
     def _at(motion, par, phase, t):

@@ -194,8 +194,8 @@ class DynamicModel:
         exits = [k for k, (_, name) in enumerate(structure.variables) if name == "t_exit"]
         x = x0.copy()
         x[exits] = 0.0
-        report = nlp.report(x=x, p=p)
-        t1 = float(np.max(np.array(report["entry_end"])))
+        report = nlp.report.named(x, p)
+        t1 = float(np.max(report["entry_end"]))
         later = t1
         enc = self.problem.encounter
         pos = np.array([[u.x, u.y] for u in enc.uavs])
@@ -210,7 +210,7 @@ class DynamicModel:
             if ww > 0.0:
                 later = max(later, -float(r @ w) / ww)
         x[exits] = (later + lag * t1) / self.time_scale
-        t2 = float(np.max(np.array(nlp.report(x=x, p=p)["exit_end"])))
+        t2 = float(np.max(nlp.report.named(x, p)["exit_end"]))
         x[-3:] = np.array([t1, later + lag * t1, t2]) / self.time_scale
         return x
 
@@ -224,7 +224,7 @@ class DynamicModel:
         for k, (i, name) in enumerate(structure.variables):
             if i >= 0:
                 out[name][i] = x[k] * setup.scale[k]
-        report = setup.nlp.report(x=x, p=setup.p)
+        report = setup.nlp.report.named(x, setup.p)
         for key in ("time_loss", "offset"):
             out[key] = np.zeros(self.n)
             out[key][list(structure.moving)] = np.array(report[key]).ravel()
@@ -295,7 +295,7 @@ def _newton(tracks, setup, x, anchors, rows, zones, spans):
     for _ in range(NEWTON_STEPS):
         times[:] = t[0]
         times[:t.size] = t
-        motion = np.array(tracks(x, setup.p, anchors, times)).reshape(3, -1, 2, POSITION_TIMES)
+        motion = tracks(x, setup.p, anchors, times)[0].reshape(3, -1, 2, POSITION_TIMES)
         other = motion[:, np.where(zone, 0, b), :, j]  # (search, position / velocity / acceleration, xy)
         other[zone] = fixed
         r, w, acc = (other - motion[:, a, :, j]).transpose(1, 0, 2)

@@ -17,6 +17,7 @@ structure (number of UAVs, which may turn, which may change speed) serves every 
 from __future__ import annotations
 
 import functools
+import threading
 import time
 from dataclasses import dataclass
 from functools import cached_property
@@ -99,6 +100,70 @@ def warm_choice(previous: dict | None, structure) -> tuple | None:
     return previous["key"][1]
 
 
+class Buffered:
+    """A compiled CasADi function evaluated in preallocated numpy arrays through its ``FunctionBuffer``.
+
+    ``Function.__call__`` converts every argument to a DM and every result back, in Python: about
+    0.15 ms a call for the derivatives of a few UAVs, more than their evaluation. Here the arguments
+    are copied into fixed arrays and the results read from others. Each thread has its own buffers
+    (the study may solve in threads); sparse results are scattered into dense arrays.
+    """
+
+    def __init__(self, function: ca.Function) -> None:
+        self.function = function
+        self.names = function.name_out()
+        self._local = threading.local()
+
+    def _buffers(self):
+        local = self._local
+        if not hasattr(local, "evaluate"):
+            f = self.function
+            buffer, local.evaluate = f.buffer()
+            local.args = [np.zeros(f.nnz_in(k)) for k in range(f.n_in())]
+            local.results = [np.zeros(f.nnz_out(k)) for k in range(f.n_out())]
+            for k, arg in enumerate(local.args):
+                buffer.set_arg(k, memoryview(arg))
+            for k, res in enumerate(local.results):
+                buffer.set_res(k, memoryview(res))
+            local.buffer = buffer  # (it must outlive the views it was given)
+            local.layout = [_dense_layout(f.sparsity_out(k)) for k in range(f.n_out())]
+        return local
+
+    def __call__(self, *args) -> list[np.ndarray]:
+        """The results (dense arrays, fresh copies) at the arguments (dense, as the function's inputs)."""
+        local = self._buffers()
+        for arg, value in zip(local.args, args):
+            arg[:] = np.ravel(value, order="F")
+        local.evaluate()
+        if local.buffer.ret() != 0:
+            raise RuntimeError(f"evaluation of {self.function.name()!r} failed")
+        out = []
+        for res, (shape, rows, cols) in zip(local.results, local.layout):
+            if rows is None:
+                out.append(res.reshape(shape, order="F").copy())
+            else:
+                dense = np.zeros(shape)
+                dense[rows, cols] = res
+                out.append(dense)
+        return out
+
+    def named(self, *args) -> dict[str, np.ndarray]:
+        """The results by name."""
+        return dict(zip(self.names, self(*args)))
+
+    def stats(self) -> dict:
+        """The statistics of this thread's last evaluation (a solver's status and iterations)."""
+        return self._buffers().buffer.stats()
+
+
+def _dense_layout(sparsity: ca.Sparsity):
+    """Shape of a result, and where its nonzeros go (None when it is dense)."""
+    if sparsity.is_dense():
+        return sparsity.shape, None, None
+    rows, cols = sparsity.get_triplet()
+    return sparsity.shape, np.array(rows, dtype=int), np.array(cols, dtype=int)
+
+
 def _built_lazily(method):
     """A cached property of a :class:`CompiledNLP` whose first evaluation (a solver or derivative
     build) is timed into ``lazy_build_time``, so that solves can report it as build, not solve, time."""
@@ -127,7 +192,7 @@ class CompiledNLP:
         self.objective = ca.Function("f", [x, p], [f])
         self.scaled_objective = ca.Function("f_scaled", [x, p], [self._f])
         self.constraints = ca.Function("g", [x, p], [g])
-        self.values = ca.Function("values", [x, p], [self._f, g])  # what the SQP's merit needs, in one call
+        self.values = Buffered(ca.Function("values", [x, p], [self._f, g]))  # what the SQP's merit needs, in one call
 
     def unscaled(self, f_scaled: float, x: np.ndarray, p: np.ndarray) -> float:
         """The objective ``f`` from the value the solvers see (``f / scale`` plus the regularisation),
@@ -139,21 +204,21 @@ class CompiledNLP:
         return 0.0
 
     @_built_lazily
-    def derivatives(self) -> ca.Function:
+    def derivatives(self) -> Buffered:
         """``(x, p, λ) -> (f, ∇f, g, ∂g/∂x, ∇²L)`` for the SQP method (exact Hessian of the Lagrangian)."""
         lam = ca.SX.sym("lam", self._g.numel())
         hess, _ = ca.hessian(self._f + ca.dot(lam, self._g), self._x)
         return self._derivative_function("derivatives", [lam], [hess])
 
     @_built_lazily
-    def first_order(self) -> ca.Function:
+    def first_order(self) -> Buffered:
         """``(x, p) -> (f, ∇f, g, ∂g/∂x)``: :attr:`derivatives` without the Hessian (a third of the cost)."""
         return self._derivative_function("first_order", [], [])
 
-    def _derivative_function(self, name: str, inputs: list, outputs: list) -> ca.Function:
+    def _derivative_function(self, name: str, inputs: list, outputs: list) -> Buffered:
         first = [self._f, ca.gradient(self._f, self._x), self._g, ca.jacobian(self._g, self._x)]
         # common subexpressions eliminated: a few seconds once per structure, 25-50% off every evaluation
-        return ca.Function(name, [self._x, self._p, *inputs], first + outputs, {"cse": True})
+        return Buffered(ca.Function(name, [self._x, self._p, *inputs], first + outputs, {"cse": True}))
 
     def ipopt(self, warm: bool, monotone: bool = False) -> ca.Function:
         """IPOPT solver: cold, warm-started from previous multipliers, or cold with a small fixed
@@ -179,13 +244,14 @@ class CompiledNLP:
                          {"x": self._x, "p": self._p, "f": self._f, "g": self._g}, opts)
 
     @_built_lazily
-    def sqpmethod(self) -> ca.Function:
-        """CasADi's SQP with the active-set QP solver qrqp (quiet, tight tolerances)."""
+    def sqpmethod(self) -> Buffered:
+        """CasADi's SQP with the active-set QP solver qrqp (quiet, tight tolerances), buffered: its inputs
+        ``x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0`` all given, in that order."""
         quiet = {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False}
-        return ca.nlpsol("sqpmethod", "sqpmethod", {"x": self._x, "p": self._p, "f": self._f, "g": self._g},
+        return Buffered(ca.nlpsol("sqpmethod", "sqpmethod", {"x": self._x, "p": self._p, "f": self._f, "g": self._g},
                          {"print_time": False, "qpsol": "qrqp", "qpsol_options": quiet, "print_iteration": False,
                           "print_header": False, "print_status": False, "tol_pr": 1e-12, "tol_du": 1e-12,
-                          "max_iter": 30, "error_on_fail": False})
+                          "max_iter": 30, "error_on_fail": False}))
 
     @_built_lazily
     def _ipopt_cold(self) -> ca.Function:

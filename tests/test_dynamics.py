@@ -260,8 +260,8 @@ def test_planned_separation_of_every_pair_is_the_flown_one(case):
 
 
 def _circling_tracks():
-    """Tracks of two UAVs (one circling, one straight) in the layout of the compiled tracks functions:
-    positions, velocities, accelerations (rows 2i, 2i + 1 of each block) at the given times."""
+    """Tracks of two UAVs (one circling, one straight) as the compiled tracks functions give them: one
+    result, the positions, velocities, accelerations (rows 2i, 2i + 1 of each block) at the times."""
     radius, rate = 1000.0, 0.02
 
     def tracks(x, p, anchors, t):
@@ -270,10 +270,10 @@ def _circling_tracks():
         pos = [radius * c, radius * s, -1500.0 + 30.0 * t, 200.0 + 0.0 * t]
         vel = [-radius * rate * s, radius * rate * c, 30.0 + 0.0 * t, 0.0 * t]
         acc = [-radius * rate ** 2 * c, -radius * rate ** 2 * s, 0.0 * t, 0.0 * t]
-        return np.vstack(pos + vel + acc)
+        return [np.vstack(pos + vel + acc)]
 
     def distance(t, row, zone):
-        m = tracks(None, None, None, np.atleast_1d(t))
+        m = tracks(None, None, None, np.atleast_1d(t))[0]
         a, b = row
         other = m[2 * b:2 * b + 2] if b >= 0 else np.asarray(zone)[:, None]
         return float(np.hypot(*(other - m[2 * a:2 * a + 2]))[0])

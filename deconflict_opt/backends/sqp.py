@@ -157,9 +157,9 @@ class _Solve:
     def evaluate(self, x, lam) -> _Point | None:
         """The derivatives at x (first derivatives only on a chord step); None if any is not finite."""
         if self.chord:
-            f, grad, g, jac = (np.array(a, dtype=float) for a in self.first_order(x, self.p))
+            f, grad, g, jac = self.first_order(x, self.p)
         else:
-            f, grad, g, jac, h = (np.array(a, dtype=float) for a in self.derivatives(x, self.p, lam))
+            f, grad, g, jac, h = self.derivatives(x, self.p, lam)
             if not np.all(np.isfinite(h)):
                 return None
             self.hess = _positive_definite(h.reshape(x.size, x.size))
@@ -171,7 +171,7 @@ class _Solve:
         return f + self.penalty * _violation(g, self.ubg)
 
     def merit_at(self, z) -> tuple[float, np.ndarray]:
-        f, g = (np.array(a, dtype=float).ravel() for a in self.nlp.values(z, self.p))
+        f, g = (a.ravel() for a in self.nlp.values(z, self.p))
         return self.merit(float(f[0]), g), g
 
     def qp(self, h, grad, jac, rhs, x):
@@ -303,7 +303,7 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
             break
         point = None
     if point is None:
-        f, g = (np.array(a, dtype=float).ravel() for a in nlp.values(x, p))
+        f, g = (a.ravel() for a in nlp.values(x, p))
         point = _Point(x, float(f[0]), None, g, None)
     if status is Status.OPTIMAL and float(np.max(point.g - ubg, initial=0.0)) > FEAS_TOL:
         status, reason = Status.INFEASIBLE, "converged to a point violating the separation constraints"

@@ -28,14 +28,10 @@ FEAS_TOL = 1e-9   # constraint violation, m/s
 def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None) -> BackendResult:
     """One ``sqpmethod`` solve of ``min f(x, p) s.t. g(x, p) <= ubg, lbx <= x <= ubx``."""
     solver = nlp.sqpmethod
-    args = dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=ubg)
-    if lam_g0 is not None:
-        args["lam_g0"] = lam_g0
-    if lam_x0 is not None:
-        args["lam_x0"] = lam_x0
     t = time.perf_counter()
     try:
-        out = solver(**args)
+        x, f, _, lam_x, lam_g, _ = solver(x0, p, lbx, ubx, -np.inf, ubg, 0.0 if lam_x0 is None else lam_x0,
+                                          0.0 if lam_g0 is None else lam_g0)
     except RuntimeError as exc:  # qrqp gives up on some degenerate QPs by raising
         return BackendResult(np.asarray(x0, dtype=float), float(nlp.objective(x0, p)), Status.NUMERICAL_ERROR,
                              f"sqpmethod failed: {exc}".splitlines()[0], 0, time.perf_counter() - t,
@@ -43,13 +39,12 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None)
     elapsed = time.perf_counter() - t
     stats = solver.stats()
     code = stats.get("return_status", "unknown")
-    x = np.array(out["x"]).reshape(-1)
-    lam_g, lam_x = np.array(out["lam_g"]).reshape(-1), np.array(out["lam_x"]).reshape(-1)
+    x, lam_g, lam_x = x.ravel(), lam_g.ravel(), lam_x.ravel()
     status = STATUS.get(code, Status.NUMERICAL_ERROR)
     if code == "Search_Direction_Becomes_Too_Small" and _kkt(nlp, x, p, ubg, lbx, ubx):
         status = Status.OPTIMAL  # it stops this way when started at the optimum: the KKT check decides
-    return BackendResult(x, nlp.unscaled(float(out["f"]), x, p), status, code, int(stats.get("iter_count", 0)), elapsed,
-                         lam_g, lam_x)
+    return BackendResult(x, nlp.unscaled(float(f.ravel()[0]), x, p), status, code, int(stats.get("iter_count", 0)),
+                         elapsed, lam_g, lam_x)
 
 
 def _kkt(nlp: InstantaneousNLP, x, p, ubg, lbx, ubx) -> bool:
