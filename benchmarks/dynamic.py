@@ -29,6 +29,7 @@ from benchmarks.analytic import median_time, record
 from deconflict_opt import Limits, Weights, optimiser, solve
 from deconflict_opt.backends import ipopt, sqp
 from deconflict_opt.dynamic_problem import DynamicModel
+from deconflict_opt.formulation import Buffered
 from validation.dynamic import encounter
 
 RESULTS = Path(__file__).with_name("results") / "dynamic.txt"
@@ -68,15 +69,12 @@ def _slsqp(setup):
 
     nlp = setup.nlp
     x, p = nlp._x, nlp._p
-    f = nlp.scaled_objective
-    grad = ca.Function("grad", [x, p], [ca.gradient(nlp._f, x)])
-    g = nlp.constraints
-    jac = ca.Function("jac_g", [x, p], [ca.jacobian(nlp._g, x)])
-    n = setup.x0.size
+    # the same compiled expressions, evaluated through the same buffers as the SQP's
+    f, grad, g, jac = (Buffered(ca.Function(name, [x, p], [e])) for name, e in
+                       (("f", nlp._f), ("grad", ca.gradient(nlp._f, x)), ("g", nlp._g), ("jac_g", ca.jacobian(nlp._g, x))))
     bounds = [(lo if np.isfinite(lo) else None, hi if np.isfinite(hi) else None) for lo, hi in zip(setup.lbx, setup.ubx)]
-    cons = {"type": "ineq", "fun": lambda x: -np.array(g(x, setup.p)).ravel(),
-            "jac": lambda x: -np.array(jac(x, setup.p)).reshape(-1, n)}
-    return minimize(lambda x: float(f(x, setup.p)), setup.x0, jac=lambda x: np.array(grad(x, setup.p)).ravel(),
+    cons = {"type": "ineq", "fun": lambda x: -g(x, setup.p)[0].ravel(), "jac": lambda x: -jac(x, setup.p)[0]}
+    return minimize(lambda x: float(f(x, setup.p)[0][0, 0]), setup.x0, jac=lambda x: grad(x, setup.p)[0].ravel(),
                     bounds=bounds, constraints=[cons], method="SLSQP", options={"ftol": 1e-12, "maxiter": 500})
 
 
