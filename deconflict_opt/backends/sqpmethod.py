@@ -1,8 +1,9 @@
 """CasADi's own SQP (``sqpmethod``) with its active-set QP solver ``qrqp``: the fast re-planning path.
 
 For the tiny dense NLPs of a few UAVs, an active-set QP inside CasADi avoids both IPOPT's fixed
-cost and the Python round trips of the qpsolvers-based SQP (measured ~0.2 ms against ~2.4 ms for
-IPOPT on the paper's Figure 7 course problem).
+cost and the Python round trips of the qpsolvers-based SQP (measured 0.11 ms against 2.6 ms for
+IPOPT on the paper's Figure 7 course problem, evaluated through its buffer: see
+:class:`~deconflict_opt.formulation.Buffered`).
 """
 
 from __future__ import annotations
