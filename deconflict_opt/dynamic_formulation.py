@@ -50,7 +50,7 @@ WINDOW_NUDGE = 1e-8
 SAMPLES = 12
 """Sample intervals per transient window."""
 POSITION_TIMES = 16
-"""Times per evaluation of a UAV's compiled planned positions (the grid of the closest-approach search)."""
+"""Times per evaluation of the compiled tracks (the closest-approach searches of a window share them)."""
 
 
 @dataclass(frozen=True)

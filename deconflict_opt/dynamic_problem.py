@@ -200,8 +200,8 @@ class DynamicModel:
         enc = self.problem.encounter
         pos = np.array([[u.x, u.y] for u in enc.uavs])
         vel = np.array([[u.speed * math.sin(k), u.speed * math.cos(k)] for u, k in zip(enc.uavs, self.problem.course0)])
-        starts = np.array(report["evasion_start"]).reshape(-1, 2)
-        vels = np.array(report["evasion_velocity"]).reshape(-1, 2)
+        starts = report["evasion_start"].reshape(-1, 2)
+        vels = report["evasion_velocity"].reshape(-1, 2)
         for j, i in enumerate(structure.moving):
             pos[i], vel[i] = starts[j], vels[j]
         for a, b in structure.pairs:
@@ -227,15 +227,15 @@ class DynamicModel:
         report = setup.nlp.report.named(x, setup.p)
         for key in ("time_loss", "offset"):
             out[key] = np.zeros(self.n)
-            out[key][list(structure.moving)] = np.array(report[key]).ravel()
+            out[key][list(structure.moving)] = report[key].ravel()
         out["laws"] = setup.laws
-        out["closest"] = (np.array(report["closest_distance"]).ravel(),  # per row: the report's candidates
-                          np.array(report["closest_time"]).ravel())
+        out["closest"] = (report["closest_distance"].ravel(),  # per row: the report's candidates
+                          report["closest_time"].ravel())
         out["x"] = x
-        out["samples"] = (np.atleast_2d(np.array(report["sample_distance"])),  # (row, sample)
-                          np.atleast_2d(np.array(report["sample_time"])))
-        out["anchors"] = np.array(report["anchors"]).ravel()
-        g = np.array(report["g"]).ravel()
+        out["samples"] = (np.atleast_2d(report["sample_distance"]),  # (row, sample)
+                          np.atleast_2d(report["sample_time"]))
+        out["anchors"] = report["anchors"].ravel()
+        g = report["g"].ravel()
         return bool(np.all(np.isfinite(g))) and float(np.max(g, initial=-1.0)) <= FEAS_TOL, out
 
     def closest(self, setup: SolveSetup, motion: dict) -> tuple[np.ndarray, np.ndarray]:

@@ -302,10 +302,12 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
             status, reason, it = Status.OPTIMAL, STALLED, k
             break
         point = None
-    if point is None:
+    if point is not None:
+        f, g = point.f, point.g
+    else:
         f, g = (a.ravel() for a in nlp.values(x, p))
-        point = _Point(x, float(f[0]), None, g, None)
-    if status is Status.OPTIMAL and float(np.max(point.g - ubg, initial=0.0)) > FEAS_TOL:
+        f = float(f[0])
+    if status is Status.OPTIMAL and float(np.max(g - ubg, initial=0.0)) > FEAS_TOL:
         status, reason = Status.INFEASIBLE, "converged to a point violating the separation constraints"
-    return BackendResult(x, nlp.unscaled(point.f, x, p), status, reason, it, time.perf_counter() - start,
+    return BackendResult(x, nlp.unscaled(f, x, p), status, reason, it, time.perf_counter() - start,
                          lam, np.zeros_like(x), run.hess)

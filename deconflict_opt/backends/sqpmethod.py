@@ -55,7 +55,7 @@ def _kkt(nlp: InstantaneousNLP, x, p, ubg, lbx, ubx) -> bool:
     """
     from scipy.optimize import nnls
 
-    _, grad, g, jac, _ = (np.array(a, dtype=float) for a in nlp.derivatives(x, p, np.zeros(nlp.constraints.size1_out(0))))
+    _, grad, g, jac, _ = nlp.derivatives(x, p, np.zeros(nlp.constraints.size1_out(0)))
     grad, g = grad.ravel(), g.ravel()
     if float(np.max(g - ubg, initial=0.0)) > FEAS_TOL:
         return False
