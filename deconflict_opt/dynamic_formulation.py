@@ -200,7 +200,7 @@ class DynamicNLP(CompiledNLP):
         """Position of a UAV at time t of a window (the programme line for a UAV that holds)."""
         if motion is None:
             return _programme(par, t)[0]
-        return motion.entry_position(t) if phase == "entry" else motion.exit_position(t)
+        return motion.position(t, phase)
 
     @staticmethod
     def _sampled(r, par, row, a, b, h):
