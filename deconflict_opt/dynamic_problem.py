@@ -264,7 +264,8 @@ class DynamicModel:
                 # the dip lemma bounds how far below its samples the distance can fall
                 f = d_w[max(k - 1, 0):k + 2] ** 2
                 if step > 0.0 and d_k ** 2 - dip_margin(f.max(), vbar, abar, step) < distance[q] ** 2:
-                    searches[phase].append((q, max(t_w[k] - step, t_w[0]), min(t_w[k] + step, t_w[-1]), t_w[k], step))
+                    searches[phase].append((q, max(t_w[k] - step, t_w[0]), min(t_w[k] + step, t_w[-1]),
+                                            _vertex(t_w[k], f, step) if 0 < k < count - 1 else t_w[k], step))
         rows, zones = np.array(structure.rows), np.column_stack([self.rows["zx"], self.rows["zy"]])
         for phase, items in searches.items():
             for first in range(0, len(items), POSITION_TIMES):
@@ -275,6 +276,14 @@ class DynamicModel:
                     if d < distance[q]:
                         distance[q], when[q] = d, t
         return distance, when
+
+
+def _vertex(t, f, step: float) -> float:
+    """The least point of the parabola through three samples ``f`` (the middle one, at ``t``, the
+    lowest) ``step`` apart: where a search starts. |r|² is a parabola in t where the pair flies
+    straight, so that the first evaluation there usually ends the search."""
+    curvature = f[0] - 2.0 * f[1] + f[2]
+    return t + 0.5 * step * (f[0] - f[2]) / curvature if curvature > 0.0 else t
 
 
 def _newton(tracks, setup, x, anchors, rows, zones, spans):

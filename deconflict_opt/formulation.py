@@ -112,6 +112,7 @@ class Buffered:
     def __init__(self, function: ca.Function) -> None:
         self.function = function
         self.names = function.name_out()
+        self._checked = not function.is_a("SXFunction")  # (an expression's evaluation cannot fail; a solver's can)
         self._local = threading.local()
 
     def _buffers(self):
@@ -135,16 +136,16 @@ class Buffered:
         for arg, value in zip(local.args, args):
             arg[:] = np.ravel(value, order="F")
         local.evaluate()
-        if local.buffer.ret() != 0:
+        if self._checked and local.buffer.ret() != 0:
             raise RuntimeError(f"evaluation of {self.function.name()!r} failed")
         out = []
-        for res, (shape, rows, cols) in zip(local.results, local.layout):
-            if rows is None:
+        for res, (shape, flat) in zip(local.results, local.layout):
+            if flat is None:
                 out.append(res.reshape(shape, order="F").copy())
             else:
-                dense = np.zeros(shape)
-                dense[rows, cols] = res
-                out.append(dense)
+                dense = np.zeros(shape[0] * shape[1])
+                dense[flat] = res
+                out.append(dense.reshape(shape, order="F"))
         return out
 
     def named(self, *args) -> dict[str, np.ndarray]:
@@ -157,11 +158,11 @@ class Buffered:
 
 
 def _dense_layout(sparsity: ca.Sparsity):
-    """Shape of a result, and where its nonzeros go (None when it is dense)."""
+    """Shape of a result, and where its nonzeros go in the column-major dense array (None when dense)."""
     if sparsity.is_dense():
-        return sparsity.shape, None, None
+        return sparsity.shape, None
     rows, cols = sparsity.get_triplet()
-    return sparsity.shape, np.array(rows, dtype=int), np.array(cols, dtype=int)
+    return sparsity.shape, np.array(rows, dtype=int) + sparsity.size1() * np.array(cols, dtype=int)
 
 
 def _built_lazily(method):

@@ -16,6 +16,7 @@ a small step is taken at once and its merit checked by the next evaluation, whic
 
 from __future__ import annotations
 
+import math
 import time
 import warnings
 from dataclasses import dataclass
@@ -49,6 +50,9 @@ QP_OPTIONS = {"osqp": dict(eps_abs=1e-10, eps_rel=1e-10, polishing=True, max_ite
 """Tight tolerances: OSQP's (ADMM) defaults (1e-3) would stall the outer iteration, and daqp's primal
 tolerance (1e-6) lets a step break its linearised constraints by more than FEAS_TOL, so that the step
 meant to restore feasibility cannot."""
+DUAL_START = {"daqp": "dual_start"}
+"""Back-ends warm-started by the multipliers of the last subproblem (its active set): near convergence
+the active set no longer changes and daqp ends in one iteration instead of dozens."""
 SPARSE = {"osqp"}
 """Back-ends that take sparse matrices (qpsolvers would convert, with a warning, on every call)."""
 FALLBACK = "daqp"
@@ -69,37 +73,49 @@ def _positive_definite(h: np.ndarray) -> np.ndarray:
     return (v * np.maximum(w, floor)) @ v.T
 
 
-def _qp(qpsolvers, P, q, G, h, lb, ub, solver):
+def _qp(qpsolvers, P, q, G, h, lb, ub, solver, dual=None):
     """One QP through qpsolvers; None when the back-end finds no solution or fails outright.
 
     When OSQP (ADMM) does not reach its tolerance on a small, ill-conditioned subproblem, the
-    subproblem is solved again by the active-set solver daqp (a dependency)."""
-    sol = _qp_once(qpsolvers, P, q, G, h, lb, ub, solver)
+    subproblem is solved again by the active-set solver daqp (a dependency). ``dual`` (the bounds'
+    multipliers, then the constraints') warm-starts an active-set back-end (:data:`DUAL_START`)."""
+    sol = _qp_once(qpsolvers, P, q, G, h, lb, ub, solver, dual)
     if sol is None and solver == "osqp" and FALLBACK in qpsolvers.available_solvers:
-        sol = _qp_once(qpsolvers, P, q, G, h, lb, ub, FALLBACK)
+        sol = _qp_once(qpsolvers, P, q, G, h, lb, ub, FALLBACK, dual)
     return sol
 
 
-def _qp_once(qpsolvers, P, q, G, h, lb, ub, solver):
+def _qp_once(qpsolvers, P, q, G, h, lb, ub, solver, dual=None):
     if solver in SPARSE:
         P, G = sparse.csc_matrix(P), sparse.csc_matrix(G)
+    options = dict(QP_OPTIONS.get(solver, {}))
+    if solver in DUAL_START and dual is not None and dual.size == lb.size + h.size:
+        options[DUAL_START[solver]] = dual
     problem = qpsolvers.Problem(P, q, G, h, None, None, lb, ub)
     try:
         with warnings.catch_warnings():  # an infeasible QP is expected (it sends us elastic), not news
             warnings.simplefilter("ignore")
-            sol = qpsolvers.solve_problem(problem, solver=solver, **QP_OPTIONS.get(solver, {}))
+            sol = qpsolvers.solve_problem(problem, solver=solver, **options)
     except Exception:  # noqa: BLE001 - a back-end's failure is a status of the SQP method, not a crash
         return None
     return sol if sol.found and sol.x is not None else None
 
 
-def _qp_step(qpsolvers, h, grad, g, jac, ubg, lo, hi, solver):
-    """The QP step and its constraint multipliers; elastic slacks only when the linearisation is infeasible."""
+def _dual(sol) -> np.ndarray:
+    """A QP solution's multipliers of the bounds, then of the constraints (lower bounds negative)."""
+    return np.concatenate([np.zeros(sol.x.size) if sol.z_box is None else np.asarray(sol.z_box, dtype=float),
+                           np.zeros(0) if sol.z is None else np.asarray(sol.z, dtype=float)])
+
+
+def _qp_step(qpsolvers, h, grad, g, jac, ubg, lo, hi, solver, dual=None):
+    """The QP step, its constraint multipliers, whether elastic, and its multipliers of the bounds and
+    the constraints (:func:`_dual`; those of an elastic step are of another QP: None). Elastic slacks
+    only when the linearisation is infeasible."""
     n, m = grad.size, g.size
-    sol = _qp(qpsolvers, h, grad, jac, ubg - g, lo, hi, solver)
+    sol = _qp(qpsolvers, h, grad, jac, ubg - g, lo, hi, solver, dual)
     if sol is not None:
         z = np.zeros(m) if sol.z is None else np.maximum(np.asarray(sol.z, dtype=float), 0.0)
-        return sol.x, z, False
+        return sol.x, z, False, _dual(sol)
     rho = ELASTIC * (1.0 + float(np.max(np.abs(grad), initial=0.0)))
     P = np.zeros((n + m, n + m))
     P[:n, :n] = h
@@ -109,7 +125,7 @@ def _qp_step(qpsolvers, h, grad, g, jac, ubg, lo, hi, solver):
     if sol is None:
         return None
     z = np.zeros(m) if sol.z is None else np.maximum(np.asarray(sol.z, dtype=float), 0.0)
-    return sol.x[:n], z, True
+    return sol.x[:n], z, True, None
 
 
 @dataclass(frozen=True)
@@ -153,6 +169,7 @@ class _Solve:
         self.chord = hessian0 is not None and np.shape(hessian0) == (lbx.size, lbx.size)
         self.hess = np.asarray(hessian0, dtype=float) if self.chord else None
         self.penalty = 1.0
+        self.dual = None  # the last subproblem's multipliers (bounds, then constraints): its active set
 
     def evaluate(self, x, lam) -> _Point | None:
         """The derivatives at x (first derivatives only on a chord step); None if any is not finite."""
@@ -160,10 +177,10 @@ class _Solve:
             f, grad, g, jac = self.first_order(x, self.p)
         else:
             f, grad, g, jac, h = self.derivatives(x, self.p, lam)
-            if not np.all(np.isfinite(h)):
+            if not math.isfinite(h.sum()):
                 return None
             self.hess = _positive_definite(h.reshape(x.size, x.size))
-        if not all(np.all(np.isfinite(a)) for a in (f, grad, g, jac)):
+        if not math.isfinite(f.sum() + grad.sum() + g.sum() + jac.sum()):  # (a sum is finite only if every term is)
             return None
         return _Point(x, float(f.ravel()[0]), grad.ravel(), g.ravel(), jac.reshape(self.m, x.size))
 
@@ -175,12 +192,17 @@ class _Solve:
         return self.merit(float(f[0]), g), g
 
     def qp(self, h, grad, jac, rhs, x):
-        return _qp(self.qpsolvers, h, grad, jac, rhs, self.lbx - x, self.ubx - x, self.qp_solver)
+        return _qp(self.qpsolvers, h, grad, jac, rhs, self.lbx - x, self.ubx - x, self.qp_solver, self.dual)
 
     def step(self, point: _Point):
         """The QP step from a point (its multipliers, whether elastic), or None if the QP failed."""
-        return _qp_step(self.qpsolvers, self.hess, point.grad, point.g, point.jac, self.ubg, self.lbx - point.x,
-                        self.ubx - point.x, self.qp_solver)
+        qp = _qp_step(self.qpsolvers, self.hess, point.grad, point.g, point.jac, self.ubg, self.lbx - point.x,
+                      self.ubx - point.x, self.qp_solver, self.dual)
+        if qp is None:
+            return None
+        if qp[3] is not None:
+            self.dual = qp[3]
+        return qp[:3]
 
     def search(self, step: _Step, lam) -> tuple[np.ndarray, np.ndarray, bool]:
         """The next iterate and multipliers after a line search, and whether the search stalled on a step
@@ -240,7 +262,7 @@ class _Solve:
 
 def _violation(g, ubg) -> float:
     """The l1 constraint violation (the merit function's)."""
-    return float(np.sum(np.maximum(0.0, np.ravel(g) - ubg)))
+    return float(np.maximum(np.ravel(g) - ubg, 0.0).sum())
 
 
 def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None, qp_solver: str = "osqp",
@@ -255,6 +277,8 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
     start = time.perf_counter()
     x = np.clip(np.asarray(x0, dtype=float), lbx, ubx)
     lam = np.zeros(run.m) if lam_g0 is None else np.maximum(np.asarray(lam_g0, dtype=float), 0.0)
+    if lam_g0 is not None:  # the previous solution's active set starts the first subproblem
+        run.dual = np.concatenate([np.zeros(x.size) if lam_x0 is None else np.asarray(lam_x0, dtype=float), lam])
     elastic_run, point, unchecked = 0, None, None
     status, reason, it = Status.ITERATION_LIMIT, f"no convergence in {MAX_ITER} iterations", MAX_ITER
     for k in range(MAX_ITER):
@@ -310,4 +334,4 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
     if status is Status.OPTIMAL and float(np.max(g - ubg, initial=0.0)) > FEAS_TOL:
         status, reason = Status.INFEASIBLE, "converged to a point violating the separation constraints"
     return BackendResult(x, nlp.unscaled(f, x, p), status, reason, it, time.perf_counter() - start,
-                         lam, np.zeros_like(x), run.hess)
+                         lam, np.zeros_like(x) if run.dual is None else run.dual[:x.size], run.hess)
