@@ -36,30 +36,53 @@ def _scalar_or_array(x: np.ndarray, like: ArrayLike):
     return float(x) if np.ndim(like) == 0 else x
 
 
+def _is_finite_number(x) -> bool:
+    return isinstance(x, (float, int)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _mod(x: float, period: float) -> float:
+    """``x mod period`` in ``[0, period)`` for a finite number, as numpy's float modulo gives it."""
+    r = math.fmod(x, period)
+    if r < 0.0:
+        r += period  # (numpy's float modulo: the C remainder, then the divisor's sign)
+    return 0.0 if r == 0.0 or r >= period else r  # (+0, and a tiny negative's rounding to the period)
+
+
+def _wrap(angle, period: float):
+    """Wrap to ``[0, period)`` (scalar in, float out; array in, array out); scalars without numpy."""
+    if _is_finite_number(angle):
+        return _mod(float(angle), period)
+    a = np.mod(np.asarray(angle, dtype=float), period)
+    a = np.where(a >= period, 0.0, a)  # float rounding of tiny negatives gives exactly the period
+    return _scalar_or_array(a, angle)
+
+
+def _centred(angle, period: float):
+    """Wrap a difference of angles to ``(-period/2, period/2]`` (exact: a modulo, then one shift)."""
+    a = _wrap(angle, period)
+    if isinstance(a, float):
+        return a - period if a > 0.5 * period else a
+    return np.where(a > 0.5 * period, a - period, a)
+
+
 def wrap_deg(angle_deg: ArrayLike):
     """Wrap to ``[0, 360)`` (scalar in, float out; array in, array out)."""
-    a = np.mod(np.asarray(angle_deg, dtype=float), 360.0)
-    a = np.where(a >= 360.0, 0.0, a)  # float rounding of tiny negatives gives exactly 360
-    return _scalar_or_array(a, angle_deg)
+    return _wrap(angle_deg, 360.0)
 
 
 def wrap_pm180_deg(angle_deg: ArrayLike):
     """Wrap a difference of angles to ``(-180, 180]`` (exact: a modulo, then one shift)."""
-    a = np.asarray(wrap_deg(angle_deg))
-    return _scalar_or_array(np.where(a > 180.0, a - 360.0, a), angle_deg)
+    return _centred(angle_deg, 360.0)
 
 
 def wrap_2pi(angle: ArrayLike):
     """Wrap radians to ``[0, 2π)``."""
-    a = np.mod(np.asarray(angle, dtype=float), 2.0 * math.pi)
-    a = np.where(a >= 2.0 * math.pi, 0.0, a)
-    return _scalar_or_array(a, angle)
+    return _wrap(angle, 2.0 * math.pi)
 
 
 def wrap_pi(angle: ArrayLike):
     """Wrap a difference of radians to ``(-π, π]``."""
-    a = np.asarray(wrap_2pi(angle))
-    return _scalar_or_array(np.where(a > math.pi, a - 2.0 * math.pi, a), angle)
+    return _centred(angle, 2.0 * math.pi)
 
 
 def angular_distance_deg(a_deg: ArrayLike, b_deg: ArrayLike):

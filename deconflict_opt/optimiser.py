@@ -111,9 +111,11 @@ class _Problem:
         """
         k0 = math.degrees(self.course0[i])
         span = self.limits.max_course_change_deg
-        reach = FULL_CIRCLE if span >= 180.0 else ((-span, span),)
         forbidden = [(lo - k0, hi - k0 + (360.0 if hi - lo >= 360.0 else 0.0))
                      for lo, hi in self.encounter.forbidden_courses(i)]
+        if span >= 180.0 and not forbidden:
+            return [(-math.pi, math.pi)]  # (what the arcs below give for the whole circle)
+        reach = FULL_CIRCLE if span >= 180.0 else ((-span, span),)
         windows = []
         for lo, hi in arcs_intersection(reach, arcs_complement(forbidden)):
             if (lo, hi) == FULL_CIRCLE[0]:

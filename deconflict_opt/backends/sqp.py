@@ -137,6 +137,8 @@ class _Point:
     grad: np.ndarray
     g: np.ndarray
     jac: np.ndarray
+    violation: float  # l1, the merit function's
+    worst: float      # the largest constraint violation (0 when feasible)
 
 
 @dataclass(frozen=True)
@@ -182,10 +184,15 @@ class _Solve:
             self.hess = _positive_definite(h.reshape(x.size, x.size))
         if not math.isfinite(f.sum() + grad.sum() + g.sum() + jac.sum()):  # (a sum is finite only if every term is)
             return None
-        return _Point(x, float(f.ravel()[0]), grad.ravel(), g.ravel(), jac.reshape(self.m, x.size))
+        excess = g.ravel() - self.ubg
+        return _Point(x, float(f.ravel()[0]), grad.ravel(), g.ravel(), jac.reshape(self.m, x.size),
+                      float(np.maximum(excess, 0.0).sum()), float(excess.max(initial=0.0)))
 
     def merit(self, f: float, g) -> float:
         return f + self.penalty * _violation(g, self.ubg)
+
+    def merit_of(self, point: _Point) -> float:
+        return point.f + self.penalty * point.violation
 
     def merit_at(self, z) -> tuple[float, np.ndarray]:
         f, g = (a.ravel() for a in self.nlp.values(z, self.p))
@@ -211,7 +218,7 @@ class _Solve:
         move, alpha = self.line_search(step)
         point = step.point
         if alpha <= 1e-6 and abs(float(point.grad @ step.d)) <= STALL_DECREASE * (1.0 + abs(point.f)) \
-                and float(np.max(point.g - self.ubg, initial=0.0)) <= FEAS_TOL:
+                and point.worst <= FEAS_TOL:
             return point.x, step.lam, True
         return np.clip(point.x + move, self.lbx, self.ubx), (1.0 - alpha) * lam + alpha * step.lam, False
 
@@ -288,7 +295,7 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
             break
         if unchecked is not None:
             (step, lam_before), unchecked = unchecked, None
-            if run.merit(point.f, point.g) > step.bound(1.0):  # back to where the step started
+            if run.merit_of(point) > step.bound(1.0):  # back to where the step started
                 run.chord = False
                 x, lam, stalled = run.search(step, lam_before)
                 if stalled:
@@ -307,16 +314,15 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
             status, reason, it = Status.INFEASIBLE, (f"linearised separation constraints infeasible for "
                                                      f"{elastic_run} iterations in a row"), k
             break
-        violation = float(np.max(point.g - ubg, initial=0.0))
-        size = float(np.max(np.abs(d), initial=0.0)) / (1.0 + float(np.max(np.abs(x), initial=0.0)))
+        violation = point.worst
+        size = float(np.abs(d).max(initial=0.0)) / (1.0 + float(np.abs(x).max(initial=0.0)))
         flat = abs(float(point.grad @ d)) <= DECREASE_TOL * (1.0 + abs(point.f))  # nothing left to gain
         if (size <= STEP_TOL or flat) and violation <= FEAS_TOL:
             lam = lam_qp  # (a zero step is a KKT point whatever the Hessian: a chord step may decide it)
             status, reason, it = Status.OPTIMAL, "converged", k
             break
-        run.penalty = max(run.penalty, 1.5 * float(np.max(lam_qp, initial=0.0)))
-        step = _Step(point, d, lam_qp, elastic, run.merit(point.f, point.g),
-                     float(point.grad @ d) - run.penalty * _violation(point.g, ubg))
+        run.penalty = max(run.penalty, 1.5 * float(lam_qp.max(initial=0.0)))
+        step = _Step(point, d, lam_qp, elastic, run.merit_of(point), float(point.grad @ d) - run.penalty * point.violation)
         run.chord = not elastic and size <= CHORD_STEP  # the next iteration keeps the Hessian
         if run.chord:
             unchecked, x, lam, point = (step, lam), np.clip(x + d, lbx, ubx), lam_qp, None
