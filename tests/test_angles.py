@@ -915,3 +915,14 @@ def test_decimal_shared_endpoints(arcs):
     assert arcs_intersection(arcs, complement) == EMPTY
     assert arcs_complement(complement) == once
     assert arcs_length(once) + arcs_length(complement) == pytest.approx(360.0, abs=LENGTH_TOL_DEG)
+
+
+@given(st.floats(allow_nan=False, allow_infinity=False))
+def test_wrap_of_a_scalar_equals_the_array_path(x):
+    # a scalar is wrapped without numpy: the same bits as numpy's float modulo gives a 1-element array
+    for scalar, array in ((wrap_deg, lambda a: wrap_deg(np.array([a]))[0]),
+                          (wrap_pm180_deg, lambda a: wrap_pm180_deg(np.array([a]))[0]),
+                          (wrap_2pi, lambda a: wrap_2pi(np.array([a]))[0]),
+                          (wrap_pi, lambda a: wrap_pi(np.array([a]))[0])):
+        got, expected = scalar(x), float(array(x))
+        assert got == expected and math.copysign(1.0, got) == math.copysign(1.0, expected)
