@@ -37,10 +37,15 @@ def _row_total(values, a: int, b: int) -> float:
 
 
 def _lowest_minima(values, count: int = 2):
-    """Indices of the ``count`` lowest local minima of a sampled function (its ends included), lowest first."""
-    padded = np.concatenate([[np.inf], values, [np.inf]])
-    local = np.flatnonzero((padded[1:-1] <= padded[:-2]) & (padded[1:-1] <= padded[2:]))
-    return local[np.argsort(values[local])[:count]]
+    """Where the ``count`` lowest local minima of each row's sampled functions are: ``values`` is
+    (row, window, sample), a window's ends count as minima, and the mask is of that shape."""
+    padded = np.pad(values, ((0, 0), (0, 0), (1, 1)), constant_values=np.inf)
+    local = np.where((values <= padded[..., :-2]) & (values <= padded[..., 2:]), values, np.inf)
+    flat = local.reshape(len(values), -1)
+    lowest = np.argsort(flat, axis=1, kind="stable")[:, :count]
+    mask = np.zeros(flat.shape, dtype=bool)
+    np.put_along_axis(mask, lowest, np.isfinite(np.take_along_axis(flat, lowest, axis=1)), axis=1)
+    return mask.reshape(values.shape)
 
 
 LAW_NAMES = {"hold": "none", "active": "active", "passive": "passive", "ramp_down": "decel", "ramp_up": "accel"}
@@ -99,7 +104,9 @@ class DynamicModel:
         rows = problem.structure.rows
         zone = problem.row_zones
         rows_d = np.array([z.radius if z else enc.d_min for z in zone])
-        closing = np.array([_row_total(self.uav["vbar"], a, b) for a, b in rows])
+        self.row_vbar, self.row_abar = (np.array([_row_total(self.uav[key], a, b) for a, b in rows])
+                                        for key in ("vbar", "abar"))
+        closing = self.row_vbar
         distance = np.array([pair.distance for pair in problem.pair_objects])
         self.entry_cap = float(np.min((distance - rows_d) / np.maximum(closing, 1e-12)))
         self.time_scale = float(np.max(distance / np.maximum(closing, 1e-12)))  # time to close the largest gap
@@ -249,23 +256,21 @@ class DynamicModel:
         nlp, x = setup.nlp, motion["x"]
         structure = nlp.structure
         distance, when = (a.copy() for a in motion["closest"])
-        sample_d, sample_t = motion["samples"]
         count = structure.samples + 1
         windows = ("entry", "exit") if structure.entry_samples else ("exit",)
+        shape = (len(structure.rows), len(windows), count)
+        sample_d, sample_t = (a.reshape(shape) for a in motion["samples"])
+        steps = (sample_t[..., -1] - sample_t[..., 0]) / structure.samples
+        minima = _lowest_minima(sample_d)
         searches = {phase: [] for phase in windows}
-        for q, (a, b) in enumerate(structure.rows):
-            vbar, abar = (_row_total(self.uav[key], a, b) for key in ("vbar", "abar"))
-            minima = []
-            for w, phase in enumerate(windows):
-                d_w, t_w = sample_d[q, w * count:(w + 1) * count], sample_t[q, w * count:(w + 1) * count]
-                minima += [(d_w[k], phase, k, d_w, t_w) for k in _lowest_minima(d_w)]
-            for d_k, phase, k, d_w, t_w in sorted(minima, key=lambda m: m[0])[:2]:
-                step = (t_w[-1] - t_w[0]) / structure.samples
-                # the dip lemma bounds how far below its samples the distance can fall
-                f = d_w[max(k - 1, 0):k + 2] ** 2
-                if step > 0.0 and d_k ** 2 - dip_margin(f.max(), vbar, abar, step) < distance[q] ** 2:
-                    searches[phase].append((q, max(t_w[k] - step, t_w[0]), min(t_w[k] + step, t_w[-1]),
-                                            _vertex(t_w[k], f, step) if 0 < k < count - 1 else t_w[k], step))
+        for q, w, k in zip(*np.nonzero(minima)):
+            d_w, t_w, step = sample_d[q, w], sample_t[q, w], steps[q, w]
+            # the dip lemma bounds how far below its samples the distance can fall
+            f = d_w[max(k - 1, 0):k + 2] ** 2
+            if step > 0.0 and d_w[k] ** 2 - dip_margin(f.max(), self.row_vbar[q], self.row_abar[q], step) \
+                    < distance[q] ** 2:
+                searches[windows[w]].append((q, max(t_w[k] - step, t_w[0]), min(t_w[k] + step, t_w[-1]),
+                                             _vertex(t_w[k], f, step) if 0 < k < count - 1 else t_w[k], step))
         rows, zones = np.array(structure.rows), np.column_stack([self.rows["zx"], self.rows["zy"]])
         for phase, items in searches.items():
             for first in range(0, len(items), POSITION_TIMES):
