@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from deconflict_opt import KNOT, NMI, Encounter, InvalidInputError, Pair, Vehicle
+from deconflict_opt.analytic import cpa
 from deconflict_opt.analytic import (closest_approach, closest_approach_arrays, closest_approach_many,
                                      disturbance_matrix, pairwise_closest_approach)
 from independent import d_min_of, pair_d_min
@@ -97,6 +98,17 @@ def test_pairwise_large_blocks_match_naive():
                    math.degrees(math.atan2(vx[i], vy[i])), math.hypot(vx[i], vy[i]),
                    math.degrees(math.atan2(vx[j], vy[j])), math.hypot(vx[j], vy[j]))
     assert d[i, j] == pytest.approx(float(ref), rel=1e-9)
+
+
+@pytest.mark.parametrize("n", [2, 3, 7, 90])
+def test_pairwise_few_uavs_in_one_square_block_equal_the_triangle_blocks(n, monkeypatch):
+    rng = np.random.default_rng(n)
+    x, y, vx, vy = (rng.normal(size=n) * s for s in (1000, 1000, 10, 10))
+    vx[1], vy[1] = vx[0], vy[0]  # a pair with zero relative velocity
+    square = pairwise_closest_approach(x, y, vx, vy)
+    monkeypatch.setattr(cpa, "CHUNK", 1)  # row by row through the upper triangle, mirrored
+    for got, expected in zip(square, pairwise_closest_approach(x, y, vx, vy)):
+        np.testing.assert_array_equal(got, expected)
 
 
 def test_pairwise_reuses_buffers_and_checks_them():

@@ -188,15 +188,21 @@ def pairwise_closest_approach(x: ArrayLike, y: ArrayLike, vx: ArrayLike, vy: Arr
         for name, a in zip(("distance", "time"), out):
             if not (isinstance(a, np.ndarray) and a.shape == (n, n) and a.dtype == float):
                 raise InvalidInputError(f"out {name} must be a float array of shape {(n, n)}, got {a!r:.60}")
-    s = 0
-    while s < n:
-        e = min(n, s + max(1, CHUNK // max(1, n - s)))
-        cols = slice(s, n)
-        block = (x[cols] - x[s:e, None], y[cols] - y[s:e, None], vx[cols] - vx[s:e, None], vy[cols] - vy[s:e, None])
-        _cpa_block(*block, distance[s:e, cols], time[s:e, cols])
-        s = e
-    for a in (distance, time):
-        _mirror_upper(a)
+    if n * n <= CHUNK:
+        # a few UAVs: the whole square in one block, without the triangle's bookkeeping; the same
+        # numbers, as the kernel's results are even in (r, u) exactly
+        _cpa_block(x - x[:, None], y - y[:, None], vx - vx[:, None], vy - vy[:, None], distance, time)
+    else:
+        s = 0
+        while s < n:
+            e = min(n, s + max(1, CHUNK // max(1, n - s)))
+            cols = slice(s, n)
+            block = (x[cols] - x[s:e, None], y[cols] - y[s:e, None], vx[cols] - vx[s:e, None],
+                     vy[cols] - vy[s:e, None])
+            _cpa_block(*block, distance[s:e, cols], time[s:e, cols])
+            s = e
+        for a in (distance, time):
+            _mirror_upper(a)
     np.fill_diagonal(distance, np.inf)
     np.fill_diagonal(time, 0.0)
     return distance, time
