@@ -121,7 +121,7 @@ def _nlp_row(n, kind, setup, mult, reps):
     fastest = min((k for k in timings if k != "SLSQP"), key=timings.get)
     ours, theirs = sqp.solve(*args, qp_solver="daqp", hessian0=hessian), _slsqp(setup)
     best, other = ours.objective, float(setup.nlp.objective(theirs.x, setup.p))
-    return (f"{n} UAVs: one NLP, {kind} ({setup.x0.size} variables, {setup.nlp.constraints.size1_out(0)} constraints)",
+    return (f"{n} UAVs: one NLP, {kind} ({setup.x0.size} variables, {setup.nlp.n_constraints} constraints)",
             ", ".join(f"{k} {1e3 * v:.1f} ms" for k, v in timings.items()),
             f"SLSQP/{fastest} time ratio {timings['SLSQP'] / timings[fastest]:.2f} (target >= 3); "
             f"objectives differ by {abs(best - other) / best:.1e}; iterations ipopt {ipopt.solve(*args).iterations}, "

@@ -39,12 +39,13 @@ def _row_total(values, a: int, b: int) -> float:
 def _lowest_minima(values, count: int = 2):
     """Where the ``count`` lowest local minima of each row's sampled functions are: ``values`` is
     (row, window, sample), a window's ends count as minima, and the mask is of that shape."""
-    padded = np.pad(values, ((0, 0), (0, 0), (1, 1)), constant_values=np.inf)
-    local = np.where((values <= padded[..., :-2]) & (values <= padded[..., 2:]), values, np.inf)
-    flat = local.reshape(len(values), -1)
-    lowest = np.argsort(flat, axis=1, kind="stable")[:, :count]
+    local = np.ones(values.shape, dtype=bool)
+    local[..., 1:] &= values[..., 1:] <= values[..., :-1]
+    local[..., :-1] &= values[..., :-1] <= values[..., 1:]
+    flat = np.where(local, values, np.inf).reshape(len(values), -1)
+    rows, lowest = np.arange(len(flat))[:, None], np.argsort(flat, axis=1, kind="stable")[:, :count]
     mask = np.zeros(flat.shape, dtype=bool)
-    np.put_along_axis(mask, lowest, np.isfinite(np.take_along_axis(flat, lowest, axis=1)), axis=1)
+    mask[rows, lowest] = np.isfinite(flat[rows, lowest])
     return mask.reshape(values.shape)
 
 

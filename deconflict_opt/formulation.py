@@ -193,6 +193,7 @@ class CompiledNLP:
         self.objective = ca.Function("f", [x, p], [f])
         self.scaled_objective = ca.Function("f_scaled", [x, p], [self._f])
         self.constraints = ca.Function("g", [x, p], [g])
+        self.n_constraints = int(g.numel())
         self.values = Buffered(ca.Function("values", [x, p], [self._f, g]))  # what the SQP's merit needs, in one call
 
     def unscaled(self, f_scaled: float, x: np.ndarray, p: np.ndarray) -> float:

@@ -167,7 +167,7 @@ class _Solve:
                                   f"{self.qpsolvers.available_solvers}")
         self.nlp, self.p, self.lbx, self.ubx, self.ubg, self.qp_solver = nlp, p, lbx, ubx, ubg, qp_solver
         self.derivatives, self.first_order = nlp.derivatives, nlp.first_order  # first use builds: build time
-        self.m = nlp.constraints.size1_out(0)
+        self.m = nlp.n_constraints
         self.chord = hessian0 is not None and np.shape(hessian0) == (lbx.size, lbx.size)
         self.hess = np.asarray(hessian0, dtype=float) if self.chord else None
         self.penalty = 1.0

@@ -36,7 +36,7 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None)
     except RuntimeError as exc:  # qrqp gives up on some degenerate QPs by raising
         return BackendResult(np.asarray(x0, dtype=float), float(nlp.objective(x0, p)), Status.NUMERICAL_ERROR,
                              f"sqpmethod failed: {exc}".splitlines()[0], 0, time.perf_counter() - t,
-                             np.zeros(nlp.constraints.size1_out(0)), np.zeros(len(x0)))
+                             np.zeros(nlp.n_constraints), np.zeros(len(x0)))
     elapsed = time.perf_counter() - t
     stats = solver.stats()
     code = stats.get("return_status", "unknown")
@@ -55,7 +55,7 @@ def _kkt(nlp: InstantaneousNLP, x, p, ubg, lbx, ubx) -> bool:
     """
     from scipy.optimize import nnls
 
-    _, grad, g, jac, _ = nlp.derivatives(x, p, np.zeros(nlp.constraints.size1_out(0)))
+    _, grad, g, jac, _ = nlp.derivatives(x, p, np.zeros(nlp.n_constraints))
     grad, g = grad.ravel(), g.ravel()
     if float(np.max(g - ubg, initial=0.0)) > FEAS_TOL:
         return False
