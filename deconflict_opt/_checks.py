@@ -12,9 +12,12 @@ from .errors import InvalidInputError, InvalidTypeError
 
 def real(field: str, value: object) -> float:
     """Return ``value`` as a finite float or raise naming ``field``."""
-    if isinstance(value, bool) or not isinstance(value, Real):
+    if type(value) is float:  # (the usual case, without the abstract-class check)
+        x = value
+    elif isinstance(value, bool) or not isinstance(value, Real):
         raise InvalidTypeError(f"{field} must be a real number, got {value!r} ({type(value).__name__})")
-    x = float(value)
+    else:
+        x = float(value)
     if not math.isfinite(x):
         raise InvalidInputError(f"{field} must be finite, got {value!r}")
     return x

@@ -49,7 +49,7 @@ WINDOW_NUDGE = 1e-8
 """Weight of the windows' scaled lengths in what the solvers minimise (they are flat directions)."""
 SAMPLES = 12
 """Sample intervals per transient window."""
-POSITION_TIMES = 16
+POSITION_TIMES = 8
 """Times per evaluation of the compiled tracks (the closest-approach searches of a window share them)."""
 
 
