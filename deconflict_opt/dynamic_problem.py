@@ -300,32 +300,31 @@ def _newton(tracks, setup, x, anchors, rows, zones, spans):
     the quadratic model's minimum ``f - f'²/(2f'')`` is the answer (its error is of the third order in
     that step); else the smallest distance evaluated. A span's ends are samples, whose distances the
     caller has among its candidates: a minimum at an end is theirs."""
-    lo, hi, t, step = (spans[:, j].copy() for j in range(4))
+    lo, hi, t, step = spans.T.copy()
     a, b = rows[:, 0], rows[:, 1]
-    zone, j = b < 0, np.arange(t.size)
-    fixed = np.zeros((int(zone.sum()), 3, 2))  # a zone centre: its position, no velocity, no acceleration
-    fixed[:, 0] = zones[zone]
-    best_d, best_t = np.full(t.size, np.inf), t.copy()
+    zone, j, second = b < 0, np.arange(t.size), np.where(b < 0, 0, b)
+    centre = np.zeros((t.size, 3, 2))  # a zone centre: its position, no velocity, no acceleration
+    centre[zone, 0] = zones[zone]
+    tol = TIME_TOL * step
+    best_f, best_t = np.full(t.size, np.inf), t.copy()
     times = np.zeros(POSITION_TIMES)
     for _ in range(NEWTON_STEPS):
         times[:] = t[0]
         times[:t.size] = t
         motion = tracks(x, setup.p, anchors, times)[0].reshape(3, -1, 2, POSITION_TIMES)
-        other = motion[:, np.where(zone, 0, b), :, j]  # (search, position / velocity / acceleration, xy)
-        other[zone] = fixed
+        other = np.where(zone[:, None, None], centre, motion[:, second, :, j])  # (search, pos / vel / acc, xy)
         r, w, acc = (other - motion[:, a, :, j]).transpose(1, 0, 2)
-        f, slope = (r * r).sum(1), 2.0 * (r * w).sum(1)
-        curvature = 2.0 * ((w * w).sum(1) + (r * acc).sum(1))
-        better = f < best_d ** 2
-        best_d, best_t = np.where(better, np.sqrt(f), best_d), np.where(better, t, best_t)
-        hi, lo = np.where(slope > 0.0, np.minimum(hi, t), hi), np.where(slope <= 0.0, np.maximum(lo, t), lo)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            newton = t - slope / curvature
-        inside = (curvature > 0.0) & (newton > lo) & (newton < hi)
-        converged = inside & (np.abs(newton - t) <= TIME_TOL * step)
-        if np.all(converged | (hi - lo <= TIME_TOL * step)):  # (a bracket shrunk to an end of its span)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                model = np.where(converged, np.sqrt(np.maximum(f - 0.5 * slope ** 2 / curvature, 0.0)), np.inf)
-            return np.minimum(model, best_d), np.where(model < best_d, newton, best_t)
+        f, slope, curvature = (r * r).sum(1), (r * w).sum(1), (w * w).sum(1) + (r * acc).sum(1)  # f, f'/2, f''/2
+        better = f < best_f
+        best_f, best_t = np.where(better, f, best_f), np.where(better, t, best_t)
+        falling = slope <= 0.0
+        lo, hi = np.where(falling, np.maximum(lo, t), lo), np.where(falling, hi, np.minimum(hi, t))
+        convex = curvature > 0.0
+        newton = t - slope / np.where(convex, curvature, 1.0)
+        inside = convex & (newton > lo) & (newton < hi)
+        converged = inside & (np.abs(newton - t) <= tol)
+        if (converged | (hi - lo <= tol)).all():  # (a bracket shrunk to an end of its span)
+            model = np.where(converged, f - slope ** 2 / np.where(convex, curvature, 1.0), np.inf)
+            return np.sqrt(np.maximum(np.minimum(model, best_f), 0.0)), np.where(model < best_f, newton, best_t)
         t = np.where(inside, newton, 0.5 * (lo + hi))
-    return best_d, best_t
+    return np.sqrt(best_f), best_t
