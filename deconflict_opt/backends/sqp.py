@@ -12,6 +12,8 @@ when the linearisation is not. Once the full steps are small
 (:data:`CHORD_STEP`), the last Hessian serves again (a chord step), which is how the last, converging
 iterations save most of a derivative evaluation each: a zero step is a KKT point whatever ``H``. Such
 a small step is taken at once and its merit checked by the next evaluation, which gives f and g anyway.
+An active-set back-end starts each subproblem from the last one's multipliers (:data:`DUAL_START`),
+and a warm start's multipliers start the first.
 """
 
 from __future__ import annotations
