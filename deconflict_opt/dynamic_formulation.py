@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .closest_search import newton_search
 from .dynamics import Motion, MotionKind
 from .formulation import Buffered, CompiledNLP, SeparationRows, compiled
 
@@ -49,8 +50,6 @@ WINDOW_NUDGE = 1e-8
 """Weight of the windows' scaled lengths in what the solvers minimise (they are flat directions)."""
 SAMPLES = 12
 """Sample intervals per transient window."""
-POSITION_TIMES = 8
-"""Times per evaluation of the compiled tracks (the closest-approach searches of a window share them)."""
 
 
 @dataclass(frozen=True)
@@ -147,13 +146,11 @@ class DynamicNLP(CompiledNLP):
         report += [ca.vertcat(*[d for d, _ in nearest]), ca.vertcat(*[t for _, t in nearest]),
                    ca.horzcat(*[ca.vertcat(*[d for d, _ in c]) for c in sampled]).T,
                    ca.horzcat(*[ca.vertcat(*[t for _, t in c]) for c in sampled]).T]
-        # every UAV's planned motion at POSITION_TIMES times of a window (the entry motion holds until
-        # the exit window, the exit motion from the entry window's end), from the anchors (the kinks
-        # and the positions there, given by the report): one kink-free rule per time and UAV
         anchors = [_anchor_vector(motions[i], phase) for i in range(n) for phase in ("entry", "exit")]
         report.append(ca.vertcat(*anchors))
-        self.tracks = {phase: self._tracks(motions, par, phase, x, p, [a.numel() for a in anchors])
-                       for phase in ("entry", "exit")}
+        centres = [ca.vertcat(row["zx"], row["zy"]) for row in row_par]
+        self.searches = {phase: self._search(motions, par, phase, x, p, [a.numel() for a in anchors], rows, centres)
+                         for phase in ("entry", "exit")}
         # windows no longer than needed: a nudge of 1e-8 (the solvers see f ~ 1) on their scaled lengths
         self._compile(x, p, f, p[-1], g, self.regularisation(x))
         self.report = Buffered(ca.Function("report", [x, p], report + [g], ["x", "p"],
@@ -173,27 +170,24 @@ class DynamicNLP(CompiledNLP):
                       var.get((i, "v_e"), par["v0"]), var.get((i, "t_brake"), 0.0), var[(i, "t_exit")])
 
     @staticmethod
-    def _tracks(motions, par, phase, x, p, sizes):
-        """``(x, p, anchors, t) ->`` the positions, velocities and accelerations of every UAV (rows 2i,
-        2i + 1 of each of the three blocks) at POSITION_TIMES times ``t`` of a phase; ``anchors`` as the
-        report gives them."""
-        times, flat = ca.SX.sym("t", POSITION_TIMES), ca.SX.sym("anchors", sum(sizes))
+    def _search(motions, par, phase, x, p, sizes, rows, centres):
+        """The closest-approach search of a phase's window (:mod:`.closest_search`), ``(x, p, anchors,
+        *state) -> (*state, done)``, on every UAV's planned motion from the anchors (the kinks and the
+        positions there, as the report gives them): one kink-free rule per time and UAV. The entry
+        motion holds until the exit window, the exit motion from the entry window's end."""
+        flat, t = ca.SX.sym("anchors", sum(sizes)), ca.SX.sym("t")
         starts = np.cumsum([0] + sizes)
-
-        def state(i, t):  # position and velocity of UAV i at t
-            if motions[i] is None:
-                return _programme(par[i], t)
-            own = flat[starts[2 * i + (phase == "exit")]:starts[2 * i + 1 + (phase == "exit")]]
-            k = own.numel() // 3
-            return (motions[i].position(t, phase, own[:k], ca.horzcat(own[k:2 * k], own[2 * k:]).T),
-                    motions[i].velocity(t, phase))
-
-        columns = []
-        for t in ca.vertsplit(times):
-            pos, vel = (ca.vertcat(*c) for c in zip(*[state(i, t) for i in range(len(motions))]))
-            columns.append(ca.vertcat(pos, vel, ca.jacobian(vel, t)))
-        return Buffered(ca.Function(f"tracks_{phase}", [x, p, flat, times], [ca.horzcat(*columns)],
-                                    ["x", "p", "anchors", "t"], ["motion"], {"cse": True}))
+        states = []
+        for i, motion in enumerate(motions):
+            if motion is None:
+                pos, vel = _programme(par[i], t)
+            else:
+                own = flat[starts[2 * i + (phase == "exit")]:starts[2 * i + 1 + (phase == "exit")]]
+                k = own.numel() // 3
+                pos = motion.position(t, phase, own[:k], ca.horzcat(own[k:2 * k], own[2 * k:]).T)
+                vel = motion.velocity(t, phase)
+            states.append(ca.Function(f"state_{i}", [x, p, flat, t], [pos, vel, ca.jacobian(vel, t)]))
+        return newton_search(f"closest_{phase}", [x, p, flat], lambda i, at: states[i](x, p, flat, at), rows, centres)
 
     @staticmethod
     def _at(motion, par, phase, t):

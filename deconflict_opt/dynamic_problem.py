@@ -14,7 +14,8 @@ import time
 
 import numpy as np
 
-from .dynamic_formulation import POSITION_TIMES, UAV_PARAMETERS, DynamicStructure, dip_margin, dynamic_nlp_for
+from . import closest_search
+from .dynamic_formulation import UAV_PARAMETERS, DynamicStructure, dip_margin, dynamic_nlp_for
 from .dynamics import PASSIVE_FLOOR, SETTLE_LAGS, MotionKind, transient_duration
 from .errors import InvalidInputError
 from .formulation import SolveSetup, warm_choice
@@ -27,10 +28,6 @@ SPEED_TOL = 1e-9
 ENTRY_CAP_SHARE = 0.8
 """The entry window is left unsampled when a start's entry transients take at most this share of the
 time before which no pair can close to d (their bound in the NLP is that whole time)."""
-NEWTON_STEPS = 12
-"""Largest number of steps of the closest-approach search (quadratic convergence takes 2-4)."""
-TIME_TOL = 1e-4
-"""The closest-approach search stops when its Newton steps fall below this share of a sample step."""
 def _row_total(values, a: int, b: int) -> float:
     """A per-UAV bound summed over a row's UAVs (a zone, b < 0, does not move)."""
     return values[a] + (values[b] if b >= 0 else 0.0)
@@ -253,7 +250,7 @@ class DynamicModel:
         sample step and the window (a pair that is not binding may pass closest between samples, where
         the samples alone were up to 3e-4 of d_min too far; a pair may dip twice, as when one UAV turns
         back). A minimum whose samples, less the dip bound, stay above the report's best is skipped: it
-        cannot be lower. All searches of a window share each evaluation of the tracks."""
+        cannot be lower. All searches of a window run in one compiled function (:mod:`.closest_search`)."""
         nlp, x = setup.nlp, motion["x"]
         structure = nlp.structure
         distance, when = (a.copy() for a in motion["closest"])
@@ -272,15 +269,11 @@ class DynamicModel:
                     < distance[q] ** 2:
                 searches[windows[w]].append((q, max(t_w[k] - step, t_w[0]), min(t_w[k] + step, t_w[-1]),
                                              _vertex(t_w[k], f, step) if 0 < k < count - 1 else t_w[k], step))
-        rows, zones = np.array(structure.rows), np.column_stack([self.rows["zx"], self.rows["zy"]])
-        for phase, items in searches.items():
-            for first in range(0, len(items), POSITION_TIMES):
-                chunk = np.array(items[first:first + POSITION_TIMES])
-                row = chunk[:, 0].astype(int)
-                found = _newton(nlp.tracks[phase], setup, x, motion["anchors"], rows[row], zones[row], chunk[:, 1:])
-                for q, d, t in zip(row, *found):
-                    if d < distance[q]:
-                        distance[q], when[q] = d, t
+        for phase, spans in searches.items():
+            found = closest_search.run(nlp.searches[phase], [x, setup.p, motion["anchors"]], spans, len(structure.rows))
+            for q, d, t in found:
+                if d < distance[q]:
+                    distance[q], when[q] = d, t
         return distance, when
 
 
@@ -290,41 +283,3 @@ def _vertex(t, f, step: float) -> float:
     straight, so that the first evaluation there usually ends the search."""
     curvature = f[0] - 2.0 * f[1] + f[2]
     return t + 0.5 * step * (f[0] - f[2]) / curvature if curvature > 0.0 else t
-
-
-def _newton(tracks, setup, x, anchors, rows, zones, spans):
-    """The least distance of each row (UAV pairs ``rows``, or a UAV and its zone centre where the
-    second UAV is < 0) over its span ``(lo, hi, start, sample step)``: safeguarded Newton steps on
-    ``f = |r|²`` (``f' = 2 r·ṙ``, ``f'' = 2 (|ṙ|² + r·r̈)``), a bisection of the bracket kept by the
-    sign of ``f'`` wherever Newton leaves it. Once every step is below :data:`TIME_TOL` of a sample step,
-    the quadratic model's minimum ``f - f'²/(2f'')`` is the answer (its error is of the third order in
-    that step); else the smallest distance evaluated. A span's ends are samples, whose distances the
-    caller has among its candidates: a minimum at an end is theirs."""
-    lo, hi, t, step = spans.T.copy()
-    a, b = rows[:, 0], rows[:, 1]
-    zone, j, second = b < 0, np.arange(t.size), np.where(b < 0, 0, b)
-    centre = np.zeros((t.size, 3, 2))  # a zone centre: its position, no velocity, no acceleration
-    centre[zone, 0] = zones[zone]
-    tol = TIME_TOL * step
-    best_f, best_t = np.full(t.size, np.inf), t.copy()
-    times = np.zeros(POSITION_TIMES)
-    for _ in range(NEWTON_STEPS):
-        times[:] = t[0]
-        times[:t.size] = t
-        motion = tracks(x, setup.p, anchors, times)[0].reshape(3, -1, 2, POSITION_TIMES)
-        other = np.where(zone[:, None, None], centre, motion[:, second, :, j])  # (search, pos / vel / acc, xy)
-        r, w, acc = (other - motion[:, a, :, j]).transpose(1, 0, 2)
-        f, slope, curvature = (r * r).sum(1), (r * w).sum(1), (w * w).sum(1) + (r * acc).sum(1)  # f, f'/2, f''/2
-        better = f < best_f
-        best_f, best_t = np.where(better, f, best_f), np.where(better, t, best_t)
-        falling = slope <= 0.0
-        lo, hi = np.where(falling, np.maximum(lo, t), lo), np.where(falling, hi, np.minimum(hi, t))
-        convex = curvature > 0.0
-        newton = t - slope / np.where(convex, curvature, 1.0)
-        inside = convex & (newton > lo) & (newton < hi)
-        converged = inside & (np.abs(newton - t) <= tol)
-        if (converged | (hi - lo <= tol)).all():  # (a bracket shrunk to an end of its span)
-            model = np.where(converged, f - slope ** 2 / np.where(convex, curvature, 1.0), np.inf)
-            return np.sqrt(np.maximum(np.minimum(model, best_f), 0.0)), np.where(model < best_f, newton, best_t)
-        t = np.where(inside, newton, 0.5 * (lo + hi))
-    return np.sqrt(best_f), best_t

@@ -259,51 +259,54 @@ def test_planned_separation_of_every_pair_is_the_flown_one(case):
         assert plan.time == pytest.approx(fly_.time, abs=1e-3 * plan.time)
 
 
-def _circling_tracks():
-    """Tracks of two UAVs (one circling, one straight) as the compiled tracks functions give them: one
-    result, the positions, velocities, accelerations (rows 2i, 2i + 1 of each block) at the times."""
+def _circling_search():
+    """The compiled closest-approach search on two UAVs (one circling, one straight) and a zone centre,
+    and the distance of a row at a time, from the same closed forms in numpy."""
+    from deconflict_opt import closest_search
+
     radius, rate = 1000.0, 0.02
 
-    def tracks(x, p, anchors, t):
-        t = np.asarray(t, dtype=float)
-        c, s = np.cos(rate * t), np.sin(rate * t)
-        pos = [radius * c, radius * s, -1500.0 + 30.0 * t, 200.0 + 0.0 * t]
-        vel = [-radius * rate * s, radius * rate * c, 30.0 + 0.0 * t, 0.0 * t]
-        acc = [-radius * rate ** 2 * c, -radius * rate ** 2 * s, 0.0 * t, 0.0 * t]
-        return [np.vstack(pos + vel + acc)]
+    def motion(i, t, lib):
+        if i == 0:
+            c, s = lib.cos(rate * t), lib.sin(rate * t)
+            return ((radius * c, radius * s), (-radius * rate * s, radius * rate * c),
+                    (-radius * rate ** 2 * c, -radius * rate ** 2 * s))
+        return (-1500.0 + 30.0 * t, 200.0 + 0.0 * t), (30.0 + 0.0 * t, 0.0 * t), (0.0 * t, 0.0 * t)
 
-    def distance(t, row, zone):
-        m = tracks(None, None, None, np.atleast_1d(t))[0]
+    centre = (300.0, 900.0)
+    search = closest_search.newton_search("test", [], lambda i, t: [ca.vertcat(*v) for v in motion(i, t, ca)],
+                                          [(0, 1), (1, -1)], [None, ca.vertcat(*centre)])
+
+    def distance(t, row):
         a, b = row
-        other = m[2 * b:2 * b + 2] if b >= 0 else np.asarray(zone)[:, None]
-        return float(np.hypot(*(other - m[2 * a:2 * a + 2]))[0])
+        other = motion(b, t, np)[0] if b >= 0 else centre
+        return float(math.hypot(*np.subtract(other, motion(a, t, np)[0])))
 
-    return tracks, distance
+    return search, distance
 
 
-@pytest.mark.parametrize("row, zone, span", [((0, 1), (0.0, 0.0), (20.0, 80.0, 30.0, 20.0)),
-                                              ((0, 1), (0.0, 0.0), (0.0, 40.0, 5.0, 20.0)),
-                                              ((1, -1), (300.0, 900.0), (0.0, 120.0, 100.0, 60.0))])
-def test_closest_approach_search_finds_the_brute_force_minimum(row, zone, span):
+@pytest.mark.parametrize("row, span", [((0, 1), (20.0, 80.0, 30.0, 20.0)), ((0, 1), (0.0, 40.0, 5.0, 20.0)),
+                                       ((1, -1), (0.0, 120.0, 100.0, 60.0))])
+def test_closest_approach_search_finds_the_brute_force_minimum(row, span):
     """The Newton search of the planned closest approach against a dense grid refined by a bounded
     scalar minimiser, on a circling and a straight UAV (and a UAV passing a zone)."""
-    from types import SimpleNamespace
-
     from scipy.optimize import minimize_scalar
 
-    from deconflict_opt.dynamic_problem import _newton
+    from deconflict_opt import closest_search
 
-    tracks, distance = _circling_tracks()
+    search, distance = _circling_search()
     lo, hi = span[0], span[1]
     grid = np.linspace(lo, hi, 20001)
-    values = [distance(t, row, zone) for t in grid]
+    values = [distance(t, row) for t in grid]
     k = int(np.argmin(values))
-    fine = minimize_scalar(lambda t: distance(t, row, zone), bounds=(grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]),
+    fine = minimize_scalar(lambda t: distance(t, row), bounds=(grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]),
                            method="bounded", options={"xatol": 1e-10})
     if values[k] < fine.fun:  # a minimum at an end of the span, which the bounded search only nears
         fine.fun, fine.x = values[k], grid[k]
-    d, t = _newton(tracks, SimpleNamespace(p=None), None, None, np.array([row]), np.array([zone]), np.array([span]))
-    ends = [(distance(end, row, zone), end) for end in (lo, hi)]  # the caller's candidates (samples)
-    d, t = min([(d[0], t[0])] + ends)
+    q = 0 if row == (0, 1) else 1
+    [(found, d, t)] = closest_search.run(search, [], [(q, *span)], 2)
+    ends = [(distance(end, row), end) for end in (lo, hi)]  # the caller's candidates (samples)
+    d, t = min([(d, t)] + ends)
+    assert found == q
     assert d == pytest.approx(fine.fun, rel=1e-10)
     assert t == pytest.approx(fine.x, abs=1e-3)
