@@ -145,7 +145,7 @@ class Buffered:
             else:
                 dense = np.zeros(shape[0] * shape[1])
                 dense[flat] = res
-                out.append(dense.reshape(shape, order="F"))
+                out.append(dense.reshape(shape))
         return out
 
     def named(self, *args) -> dict[str, np.ndarray]:
@@ -158,11 +158,12 @@ class Buffered:
 
 
 def _dense_layout(sparsity: ca.Sparsity):
-    """Shape of a result, and where its nonzeros go in the column-major dense array (None when dense)."""
+    """Shape of a result, and where its nonzeros go in the row-major dense array (None when dense; row-major
+    as numpy and the QP solvers like it)."""
     if sparsity.is_dense():
         return sparsity.shape, None
     rows, cols = sparsity.get_triplet()
-    return sparsity.shape, np.array(rows, dtype=int) + sparsity.size1() * np.array(cols, dtype=int)
+    return sparsity.shape, np.array(rows, dtype=int) * sparsity.size2() + np.array(cols, dtype=int)
 
 
 def _built_lazily(method):

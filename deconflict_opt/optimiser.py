@@ -146,7 +146,7 @@ class _Problem:
     def window(self, i: int, theta: float) -> tuple[float, float, int]:
         """UAV i's allowed course-change interval nearest ``theta`` (rad), and its index."""
         gaps = [0.0 if a <= theta <= b else min(abs(theta - a), abs(theta - b)) for a, b in self.windows[i]]
-        j = int(np.argmin(gaps))
+        j = gaps.index(min(gaps))  # (the first of the nearest, as argmin)
         return (*self.windows[i][j], j)
 
     def parameters(self, sides, objective_scale: float = 1.0) -> np.ndarray:
