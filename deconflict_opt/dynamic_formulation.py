@@ -31,6 +31,7 @@ close *during* a transient (the usual case has the transients far from the close
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
@@ -68,7 +69,7 @@ class DynamicStructure(SeparationRows):
     def n(self) -> int:
         return len(self.kinds)
 
-    @property
+    @cached_property
     def variables(self) -> tuple[tuple[int, str], ...]:
         """(UAV, name) of each decision variable, in order."""
         out = []

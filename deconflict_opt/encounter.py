@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -202,12 +203,17 @@ class Encounter:
                 raise InvalidInputError(f"Encounter.hazards[{i}].uav: no UAV named {h.uav!r}")
         object.__setattr__(self, "hazards", hazards)
 
+    @cached_property
+    def names(self) -> tuple[str, ...]:
+        """The UAVs' names, in order."""
+        return tuple(u.name for u in self.uavs)
+
     def index(self, uav: int | str) -> int:
         """Position of a UAV given by index or name."""
-        names = [u.name for u in self.uavs]
+        names = self.names
         if isinstance(uav, str):
             if uav not in names:
-                raise InvalidInputError(f"no UAV named {uav!r}; have {names}")
+                raise InvalidInputError(f"no UAV named {uav!r}; have {list(names)}")
             return names.index(uav)
         if isinstance(uav, bool) or not isinstance(uav, int) or not -len(names) <= uav < len(names):
             raise InvalidInputError(f"UAV index {uav!r} out of range for {len(names)} UAVs")

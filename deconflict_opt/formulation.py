@@ -32,11 +32,11 @@ class SeparationRows:
     n: int
     zones: int
 
-    @property
+    @cached_property
     def pairs(self) -> tuple[tuple[int, int], ...]:
         return tuple((a, b) for a in range(self.n) for b in range(a + 1, self.n))
 
-    @property
+    @cached_property
     def rows(self) -> tuple[tuple[int, int], ...]:
         """One separation constraint each: the pairs, then (UAV, -1) for every keep-out zone and UAV
         (a zone is a motionless obstacle)."""
