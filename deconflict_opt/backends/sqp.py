@@ -12,6 +12,11 @@ when the linearisation is not. Once the full steps are small
 (:data:`CHORD_STEP`), the last Hessian serves again (a chord step), which is how the last, converging
 iterations save most of a derivative evaluation each: a zero step is a KKT point whatever ``H``. Such
 a small step is taken at once and its merit checked by the next evaluation, which gives f and g anyway.
+
+A solve not converged after :data:`AUGMENT_AFTER` iterations is usually crawling along curved
+constraints: the floor has discarded the curvature the multipliers put into ``H``. From then on ``H``
+is made positive definite by adding curvature along the active constraints' normals instead
+(:func:`_augmented`), which leaves the reduced Hessian exact.
 """
 
 from __future__ import annotations
@@ -37,9 +42,15 @@ STALLED = "converged (line search stalled, predicted gain below tolerance)"
 CHORD_STEP = 1e-2         # after a full step below this (relative), the next iteration keeps the Hessian (a chord
                           # step: it converges at a rate of about the step since the Hessian's evaluation, and
                           # the Hessian is two thirds of a derivative evaluation)
+CHORD_CONTRACTION = 0.5   # ... and below this share of the step before
 EIG_FLOOR = 1e-8          # smallest Hessian eigenvalue, relative to the largest (and to 1) ...
 ABS_EIG_FLOOR = 1e-4      # ... and at least this: the solvers see f ~ 1 and x ~ 1, and a direction the
                           # objective barely sees (a window's end) must not take a huge step
+AUGMENT_AFTER = 30        # iterations with the floored Hessian before it is augmented (:func:`_augmented`)
+AUGMENT_FACTORS = (1.0, 10.0, 100.0, 1e3)
+"""Multiples of the Hessian's most negative eigenvalue tried as the weight of the active normals
+(:func:`_augmented`)."""
+ACTIVE_LAM = 1e-9         # a constraint whose QP multiplier exceeds this (relative to 1 + the largest) is active
 ELASTIC = 1e3             # price of a unit of elastic slack, relative to 1 + |∇f|
 ELASTIC_PATIENCE = 5      # elastic steps in a row before the choice of sides is declared infeasible
 MAX_SOC = 4               # second-order corrections per iteration (IPOPT's max_soc) ...
@@ -65,8 +76,39 @@ def _qpsolvers():
 
 def _positive_definite(h: np.ndarray) -> np.ndarray:
     w, v = np.linalg.eigh(0.5 * (h + h.T))
+    return _floored(w, v)
+
+
+def _floored(w: np.ndarray, v: np.ndarray) -> np.ndarray:
     floor = max(EIG_FLOOR * max(1.0, float(np.max(np.abs(w), initial=0.0))), ABS_EIG_FLOOR)
     return (v * np.maximum(w, floor)) @ v.T
+
+
+def _augmented(h: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """The Lagrangian's Hessian made positive definite without changing it on the active constraints'
+    tangent space: ``H + c Σ n nᵀ`` over the unit normals of the constraints and bounds the last QP held
+    active, with the smallest ``c`` of :data:`AUGMENT_FACTORS` × |λ_min(H)| that makes it positive
+    definite (Debreu: there is one when the reduced Hessian is; else the largest), then the
+    eigenvalue floor.
+
+    The separation constraints curve (their multipliers make ``H`` strongly indefinite where the
+    reduced Hessian is positive definite); flooring ``H``'s negative eigenvalues alone loses that
+    curvature along the tangent space too, and the steps then crawl along the constraints. The added
+    term vanishes on the tangent space, where the convergence rate is decided, and a zero step is
+    still a KKT point (it adds nothing to the QP's gradient). Where the reduced Hessian is nearly
+    singular (a window's end, which the objective barely sees) no ``c`` makes ``H`` positive definite,
+    and the largest still keeps the tangent block near the truth, which the floor of ``H`` does not."""
+    h = 0.5 * (h + h.T)
+    w, v = np.linalg.eigh(h)
+    lowest = float(w[0]) if w.size else 0.0
+    if lowest >= 0.0 or not normals.size:
+        return _floored(w, v)
+    outer = normals.T @ normals
+    for factor in AUGMENT_FACTORS:
+        wa, va = np.linalg.eigh(h + factor * -lowest * outer)
+        if wa[0] > 0.0:
+            break
+    return _floored(wa, va)
 
 
 def _qp(qpsolvers, P, q, G, h, lb, ub, solver):
@@ -153,6 +195,9 @@ class _Solve:
         self.chord = hessian0 is not None and np.shape(hessian0) == (lbx.size, lbx.size)
         self.hess = np.asarray(hessian0, dtype=float) if self.chord else None
         self.penalty = 1.0
+        self.augment = False
+        """Whether the Hessian is made positive definite by :func:`_augmented` (from iteration
+        :data:`AUGMENT_AFTER`; before, by the eigenvalue floor alone)."""
 
     def evaluate(self, x, lam) -> _Point | None:
         """The derivatives at x (first derivatives only on a chord step); None if any is not finite."""
@@ -160,12 +205,23 @@ class _Solve:
             f, grad, g, jac = self.first_order(x, self.p)
         else:
             f, grad, g, jac, h = self.derivatives(x, self.p, lam)
-            if not np.all(np.isfinite(h)):
+            if not all(np.all(np.isfinite(a)) for a in (f, grad, g, jac, h)):
                 return None
-            self.hess = _positive_definite(h.reshape(x.size, x.size))
+            h = h.reshape(x.size, x.size)
+            self.hess = (_augmented(h, self.normals(x, jac.reshape(self.m, x.size), lam)) if self.augment
+                         else _positive_definite(h))
         if not all(np.all(np.isfinite(a)) for a in (f, grad, g, jac)):
             return None
         return _Point(x, float(f.ravel()[0]), grad.ravel(), g.ravel(), jac.reshape(self.m, x.size))
+
+    def normals(self, x, jac, lam) -> np.ndarray:
+        """Unit normals (rows) of the constraints with a positive multiplier and of the bounds x is on."""
+        lam = np.asarray(lam, dtype=float)
+        rows = jac[lam > ACTIVE_LAM * (1.0 + float(np.max(lam, initial=0.0)))]
+        norms = np.linalg.norm(rows, axis=1)
+        rows = rows[norms > 0.0] / norms[norms > 0.0, None]
+        on_bound = (x <= self.lbx) | (x >= self.ubx)
+        return np.vstack([rows, np.eye(x.size)[on_bound]])
 
     def merit(self, f: float, g) -> float:
         return f + self.penalty * _violation(g, self.ubg)
@@ -255,9 +311,11 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
     start = time.perf_counter()
     x = np.clip(np.asarray(x0, dtype=float), lbx, ubx)
     lam = np.zeros(run.m) if lam_g0 is None else np.maximum(np.asarray(lam_g0, dtype=float), 0.0)
-    elastic_run, point, unchecked = 0, None, None
+    elastic_run, point, unchecked, last_size = 0, None, None, np.inf
     status, reason, it = Status.ITERATION_LIMIT, f"no convergence in {MAX_ITER} iterations", MAX_ITER
     for k in range(MAX_ITER):
+        if k == AUGMENT_AFTER:
+            run.augment, run.chord = True, False  # (an unchecked chord step is still checked below)
         point = run.evaluate(x, lam)
         if point is None:
             status, reason, it = Status.NUMERICAL_ERROR, "non-finite derivatives", k
@@ -293,7 +351,10 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
         run.penalty = max(run.penalty, 1.5 * float(np.max(lam_qp, initial=0.0)))
         step = _Step(point, d, lam_qp, elastic, run.merit(point.f, point.g),
                      float(point.grad @ d) - run.penalty * _violation(point.g, ubg))
-        run.chord = not elastic and size <= CHORD_STEP  # the next iteration keeps the Hessian
+        # the next iteration keeps the Hessian while the steps are small (and, augmented, contracting: the
+        # augmented Hessian is stiff along the normals, its steps small also where they are not converging)
+        run.chord = not elastic and size <= CHORD_STEP and (not run.augment or size <= CHORD_CONTRACTION * last_size)
+        last_size = size
         if run.chord:
             unchecked, x, lam, point = (step, lam), np.clip(x + d, lbx, ubx), lam_qp, None
             continue
