@@ -214,6 +214,20 @@ class DynamicModel:
         x[-3:] = np.array([t1, later + lag * t1, t2]) / self.time_scale
         return x
 
+    def tight_windows(self, setup: SolveSetup, x):
+        """``x`` with the windows just covering its transients (T1 the last entry end, X_lo the first exit,
+        T2 the last exit end), or None when they do already."""
+        structure = setup.nlp.structure
+        report = setup.nlp.report.named(x, setup.p)
+        exits = [k for k, (_, name) in enumerate(structure.variables) if name == "t_exit"]
+        windows = np.array([float(np.max(report["entry_end"])) / self.time_scale, float(np.min(x[exits])),
+                            float(np.max(report["exit_end"])) / self.time_scale])
+        if np.allclose(windows, x[-3:], rtol=1e-9, atol=1e-12):
+            return None
+        out = x.copy()
+        out[-3:] = windows
+        return out
+
     def motion(self, setup: SolveSetup, x) -> tuple[bool, dict]:
         """Whether every constraint holds at x (re-evaluated here: the solver's word is not the
         evidence), and the per-UAV commands of x: course change, speed, onsets, exit, law; the report."""

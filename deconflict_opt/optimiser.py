@@ -43,7 +43,9 @@ MAX_PAIR_STARTS = 2
 STOP_TOL = SAME_MOTION_TOL
 """Speeds within this (relative) of a bound sit on it; course changes (rad) within it are zero."""
 EXIT_LAGS = (0.0, 2.0)
-"""Exit guesses (entry transients after the evasion legs' closest approach) re-tried at the best choice."""
+"""Exit guesses (entry transients after the evasion legs' closest approach) re-tried at the best choices."""
+REFINED = 2
+"""The cheapest discrete choices re-tried with other exit guesses and windows (:data:`EXIT_LAGS`)."""
 OBJECTIVE_FLOOR = 1e-12
 """Below this the start's objective is not used to scale the NLP (the programme itself, f = 0)."""
 
@@ -488,7 +490,8 @@ class _Search:
         if problem.separated(k, sp):
             self.attempt("recovery", wrap_pi(k - problem.course0), sp, {}, True)
 
-    def attempt(self, label, theta, speed, forced, distinct, laws=None, exit_lag=1.0, from_warm=False) -> None:
+    def attempt(self, label, theta, speed, forced, distinct, laws=None, exit_lag=1.0, from_warm=False,
+                previous=None) -> None:
         """Solve one discrete choice from one start.
 
         Each pair passes on the side its start is beyond, except pairs whose side the start was
@@ -498,7 +501,7 @@ class _Search:
         """
         problem = self.problem
         sides = tuple(forced.get(q, side) for q, side in enumerate(problem.sides_at(theta, speed)))
-        setup = self.prepare(theta, speed, sides, laws, exit_lag, self.warm if from_warm else None)
+        setup = self.prepare(theta, speed, sides, laws, exit_lag, self.warm if from_warm else previous)
         if from_warm and warm_choice(self.warm, setup.key[0]) is None:
             return  # the warm Resolution is of another NLP structure: nothing to start from
         key = (sides, setup.key) + ((tuple(np.round(theta, 9)), tuple(np.round(speed, 9))) if distinct else ())
@@ -567,15 +570,28 @@ class _DynamicSearch(_Search):
                     laws[i] = mode
                 if tuple(laws) != setup.laws:
                     self.attempt(f"braking {', '.join(modes)}", theta, speed, dict(enumerate(sides)), False, laws)
-            best = min(self.answers, key=lambda a: a[0])
             # the exit's timing has local optima (an early exit bound by the exit window's samples, a
-            # late one by the evasion legs' cone): the best choice again with earlier and later exits
-            _, motion, _, sides, setup = best
-            for lag in EXIT_LAGS:
-                self.attempt(f"best choice, exit guess × {lag:g}", motion["theta"], motion["v_e"],
-                             dict(enumerate(sides)), False, setup.laws, lag)
+            # late one by the evasion legs' cone): the REFINED cheapest choices again with earlier and
+            # later exits, and from their answers with the windows reset to the transients
+            for _, motion, _, sides, setup in self.cheapest_choices(REFINED):
+                for lag in EXIT_LAGS:
+                    self.attempt(f"choice {sides}, exit guess × {lag:g}", motion["theta"], motion["v_e"],
+                                 dict(enumerate(sides)), False, setup.laws, lag)
+            for _, motion, _, sides, setup in self.cheapest_choices(REFINED):
+                tight = self.model.tight_windows(setup, motion["x"])
+                if tight is not None:
+                    self.attempt(f"choice {sides}, windows reset to the transients", motion["theta"], motion["v_e"],
+                                 dict(enumerate(sides)), True, setup.laws, setup.key[-1],
+                                 previous={"key": (sides, setup.key), "x": tight, "p": setup.p})
             best = min(self.answers, key=lambda a: a[0])
         return best
+
+    def cheapest_choices(self, count: int) -> list:
+        """The best answer of each of the ``count`` cheapest discrete choices (passing sides, speed laws)."""
+        best = {}
+        for answer in sorted(self.answers, key=lambda a: a[0]):
+            best.setdefault((answer[3], answer[4].laws), answer)
+        return list(best.values())[:count]
 
     def rescue(self, starts) -> None:
         """The recovery motion of the instantaneous model (no dynamic re-solve)."""
