@@ -43,9 +43,8 @@ MAX_PAIR_STARTS = 2
 STOP_TOL = SAME_MOTION_TOL
 """Speeds within this (relative) of a bound sit on it; course changes (rad) within it are zero."""
 EXIT_LAGS = (0.0, 2.0)
-"""Exit guesses (entry transients after the evasion legs' closest approach) re-tried at the best choices."""
-REFINED = 2
-"""The cheapest discrete choices re-tried with other exit guesses and windows (:data:`EXIT_LAGS`)."""
+"""Exit guesses (entry transients after the evasion legs' closest approach) re-tried at the best choice
+(the first also at the next best)."""
 OBJECTIVE_FLOOR = 1e-12
 """Below this the start's objective is not used to scale the NLP (the programme itself, f = 0)."""
 
@@ -571,13 +570,14 @@ class _DynamicSearch(_Search):
                 if tuple(laws) != setup.laws:
                     self.attempt(f"braking {', '.join(modes)}", theta, speed, dict(enumerate(sides)), False, laws)
             # the exit's timing has local optima (an early exit bound by the exit window's samples, a
-            # late one by the evasion legs' cone): the REFINED cheapest choices again with earlier and
-            # later exits, and from their answers with the windows reset to the transients
-            for _, motion, _, sides, setup in self.cheapest_choices(REFINED):
-                for lag in EXIT_LAGS:
+            # late one by the evasion legs' cone): the cheapest choice again with earlier and later
+            # exits, the next cheapest with the earliest, and the best from its answer with the windows
+            # reset to the transients
+            for (_, motion, _, sides, setup), lags in zip(self.cheapest_choices(2), (EXIT_LAGS, EXIT_LAGS[:1])):
+                for lag in lags:
                     self.attempt(f"choice {sides}, exit guess × {lag:g}", motion["theta"], motion["v_e"],
                                  dict(enumerate(sides)), False, setup.laws, lag)
-            for _, motion, _, sides, setup in self.cheapest_choices(REFINED):
+            for _, motion, _, sides, setup in self.cheapest_choices(1):
                 tight = self.model.tight_windows(setup, motion["x"])
                 if tight is not None:
                     self.attempt(f"choice {sides}, windows reset to the transients", motion["theta"], motion["v_e"],
