@@ -91,6 +91,11 @@ class DynamicStructure(SeparationRows):
     def moving(self) -> tuple[int, ...]:
         return tuple(i for i, k in enumerate(self.kinds) if k is not None)
 
+    @cached_property
+    def exits(self) -> list[int]:
+        """Positions of the exit times among the decision variables."""
+        return [k for k, (_, name) in enumerate(self.variables) if name == "t_exit"]
+
 
 class DynamicNLP(CompiledNLP):
     """Objective (course, speed and time-loss terms), ordering, sampled and cone separation constraints."""
@@ -173,7 +178,7 @@ class DynamicNLP(CompiledNLP):
     @staticmethod
     def _search(motions, par, phase, x, p, sizes, rows, centres):
         """The closest-approach search of a phase's window (:mod:`.closest_search`), ``(x, p, anchors,
-        *state) -> (*state, done)``, on every UAV's planned motion from the anchors (the kinks and the
+        *state) -> state``, on every UAV's planned motion from the anchors (the kinks and the
         positions there, as the report gives them): one kink-free rule per time and UAV. The entry
         motion holds until the exit window, the exit motion from the entry window's end."""
         flat, t = ca.SX.sym("anchors", sum(sizes)), ca.SX.sym("t")

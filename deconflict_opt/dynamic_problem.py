@@ -104,10 +104,10 @@ class DynamicModel:
         rows_d = np.array([z.radius if z else enc.d_min for z in zone])
         self.row_vbar, self.row_abar = (np.array([_row_total(self.uav[key], a, b) for a, b in rows])
                                         for key in ("vbar", "abar"))
-        closing = self.row_vbar
         distance = np.array([pair.distance for pair in problem.pair_objects])
-        self.entry_cap = float(np.min((distance - rows_d) / np.maximum(closing, 1e-12)))
-        self.time_scale = float(np.max(distance / np.maximum(closing, 1e-12)))  # time to close the largest gap
+        closing = np.maximum(self.row_vbar, 1e-12)
+        self.entry_cap = float(np.min((distance - rows_d) / closing))
+        self.time_scale = float(np.max(distance / closing))  # time to close the largest gap
         self.rows = dict(d=rows_d,
                          zx=np.array([z.x if z else 0.0 for z in zone]), zy=np.array([z.y if z else 0.0 for z in zone]),
                          side_e=np.ones(len(rows)), side_f=np.ones(len(rows)))
@@ -196,7 +196,7 @@ class DynamicModel:
     def _exit_guess(self, nlp, structure, x0, p, lag: float):
         """Exits after every entry transient and after the evasion legs' closest approaches, plus
         ``lag`` times the entry's length (about the exit's); the windows just cover the transients."""
-        exits = [k for k, (_, name) in enumerate(structure.variables) if name == "t_exit"]
+        exits = structure.exits
         x = x0.copy()
         x[exits] = 0.0
         report = nlp.report.named(x, p)
@@ -224,8 +224,7 @@ class DynamicModel:
         T2 the last exit end), or None when they do already."""
         structure = setup.nlp.structure
         report = setup.nlp.report.named(x, setup.p)
-        exits = [k for k, (_, name) in enumerate(structure.variables) if name == "t_exit"]
-        windows = np.array([float(np.max(report["entry_end"])) / self.time_scale, float(np.min(x[exits])),
+        windows = np.array([float(np.max(report["entry_end"])) / self.time_scale, float(np.min(x[structure.exits])),
                             float(np.max(report["exit_end"])) / self.time_scale])
         if np.allclose(windows, x[-3:], rtol=1e-9, atol=1e-12):
             return None

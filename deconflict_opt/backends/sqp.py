@@ -233,9 +233,9 @@ class _Solve:
                          else _positive_definite(h))
         if not math.isfinite(f.sum() + grad.sum() + g.sum() + jac.sum()):  # (a sum is finite only if every term is)
             return None
-        excess = g.ravel() - self.ubg
-        return _Point(x, float(f.ravel()[0]), grad.ravel(), g.ravel(), jac.reshape(self.m, x.size),
-                      float(np.maximum(excess, 0.0).sum()), float(excess.max(initial=0.0)))
+        g = g.ravel()
+        return _Point(x, float(f.ravel()[0]), grad.ravel(), g, jac.reshape(self.m, x.size),
+                      _violation(g, self.ubg), float((g - self.ubg).max(initial=0.0)))
 
     def normals(self, x, jac, lam) -> np.ndarray:
         """Unit normals (rows) of the constraints with a positive multiplier and of the bounds x is on."""
