@@ -1,7 +1,8 @@
 """The search for a planned pair's closest approach between window samples, compiled with the NLP.
 
-Each constraint row (a pair of UAVs, or a UAV and a zone centre) has two search slots: its two
-lowest local minima among a window's samples. A slot's search is a safeguarded Newton iteration on
+Each constraint row (a pair of UAVs, or a UAV and a zone centre) has :data:`SLOTS` search slots:
+its two lowest local minima among a window's samples, and a command switch of its UAVs inside the
+window (see :meth:`.DynamicModel.closest`). A slot's search is a safeguarded Newton iteration on
 ``f = |r|²`` (``f' = 2 r·ṙ``, ``f'' = 2 (|ṙ|² + r·r̈)``) in its bracket ``[lo, hi]`` (one sample step
 either side of the minimum): the bracket shrinks by the sign of ``f'`` and a Newton point outside it
 (or a concave ``f``) gives way to bisection. A step below ``tol`` has converged, and the quadratic
@@ -20,6 +21,8 @@ import numpy as np
 
 from .formulation import Buffered
 
+SLOTS = 3
+"""Search slots per row."""
 MAX_STEPS = 12
 """Largest number of steps of a search (quadratic convergence takes 1-4)."""
 TIME_TOL = 1e-4
@@ -33,7 +36,7 @@ of ``f''`` would only bisect towards it again)."""
 
 
 def newton_search(name: str, inputs: list, state, rows, centres) -> Buffered:
-    """The compiled search, ``(*inputs, *STATE) -> STATE``, two slots per row.
+    """The compiled search, ``(*inputs, *STATE) -> STATE``, :data:`SLOTS` slots per row.
 
     Parameters
     ----------
@@ -44,15 +47,15 @@ def newton_search(name: str, inputs: list, state, rows, centres) -> Buffered:
     rows : sequence of (a, b)
         The constraint rows; ``b < 0`` is a zone with centre ``centres[row]`` (SX 2-vector).
     """
-    slots = 2 * len(rows)
+    slots = SLOTS * len(rows)
     start = {key: ca.SX.sym(key, slots) for key in STATE}
     out = {key: [] for key in STATE}
     for s in range(slots):
-        a, b = rows[s // 2]
+        a, b = rows[s // SLOTS]
         t, lo, hi, tol, best_f, best_t, done = (start[key][s] for key in STATE)
         for _ in range(SEARCH_STEPS):
             pa, va, aa = state(a, t)
-            pb, vb, ab = state(b, t) if b >= 0 else (centres[s // 2], ca.SX.zeros(2), ca.SX.zeros(2))
+            pb, vb, ab = state(b, t) if b >= 0 else (centres[s // SLOTS], ca.SX.zeros(2), ca.SX.zeros(2))
             r, w, acc = pb - pa, vb - va, ab - aa
             f, slope, curvature = ca.dot(r, r), ca.dot(r, w), ca.dot(w, w) + ca.dot(r, acc)  # f, f'/2, f''/2
             better = f < best_f
@@ -78,14 +81,14 @@ def newton_search(name: str, inputs: list, state, rows, centres) -> Buffered:
 
 
 def run(search: Buffered, inputs: list, spans, rows: int) -> list[tuple[int, float, float]]:
-    """The least distance of each span ``(row, lo, hi, start, sample step)`` (at most two per row), and
+    """The least distance of each span ``(row, lo, hi, start, sample step)`` (at most :data:`SLOTS` per row), and
     when: ``(row, distance, time)``. A span's ends are samples, which the caller has among its
     candidates: a minimum at an end is theirs."""
-    state = {key: np.zeros(2 * rows) for key in STATE}
+    state = {key: np.zeros(SLOTS * rows) for key in STATE}
     state["best_f"][:], state["done"][:] = np.inf, 1.0  # (an unused slot is over)
     used = []
     for row, lo, hi, start, step in spans:
-        slot = 2 * row + sum(1 for s in used if s // 2 == row)
+        slot = SLOTS * row + sum(1 for s in used if s // SLOTS == row)
         for key, value in zip(STATE, (start, lo, hi, TIME_TOL * step, np.inf, start, 0.0)):
             state[key][slot] = value
         used.append(slot)
@@ -93,4 +96,4 @@ def run(search: Buffered, inputs: list, spans, rows: int) -> list[tuple[int, flo
         state = dict(zip(STATE, (v.ravel() for v in search(*inputs, *(state[key] for key in STATE)))))
         if state["done"].all():
             break
-    return [(slot // 2, math.sqrt(max(state["best_f"][slot], 0.0)), float(state["best_t"][slot])) for slot in used]
+    return [(slot // SLOTS, math.sqrt(max(state["best_f"][slot], 0.0)), float(state["best_t"][slot])) for slot in used]

@@ -215,22 +215,23 @@ class DynamicModel:
             if ww > 0.0:
                 later = max(later, -float(r @ w) / ww)
         x[exits] = (later + lag * t1) / self.time_scale
-        t2 = float(np.max(nlp.report.named(x, p)["exit_end"]))
-        x[-3:] = np.array([t1, later + lag * t1, t2]) / self.time_scale
-        return x
+        return self._covering(structure, nlp.report.named(x, p), x)
+
+    def _covering(self, structure, report, x):
+        """``x`` with each row's windows just covering its transients: T1 its last entry end, X_lo its
+        first exit, T2 its last exit end."""
+        out = x.copy()
+        entry, exit_ = (report[key].ravel() / self.time_scale for key in ("entry_end", "exit_end"))
+        exits = x[structure.exits]
+        for q, ends in zip(structure.windowed, structure.window_ends):
+            own = structure.movers(q)
+            out[ends] = np.max(entry[own]), np.min(exits[own]), np.max(exit_[own])
+        return out
 
     def tight_windows(self, setup: SolveSetup, x):
-        """``x`` with the windows just covering its transients (T1 the last entry end, X_lo the first exit,
-        T2 the last exit end), or None when they do already."""
-        structure = setup.nlp.structure
-        report = setup.nlp.report.named(x, setup.p)
-        windows = np.array([float(np.max(report["entry_end"])) / self.time_scale, float(np.min(x[structure.exits])),
-                            float(np.max(report["exit_end"])) / self.time_scale])
-        if np.allclose(windows, x[-3:], rtol=1e-9, atol=1e-12):
-            return None
-        out = x.copy()
-        out[-3:] = windows
-        return out
+        """``x`` with the windows just covering its transients, or None when they do already."""
+        out = self._covering(setup.nlp.structure, setup.nlp.report.named(x, setup.p), x)
+        return None if np.allclose(out, x, rtol=1e-9, atol=1e-12) else out
 
     def motion(self, setup: SolveSetup, x) -> tuple[bool, dict]:
         """Whether every constraint holds at x (re-evaluated here: the solver's word is not the
@@ -262,8 +263,9 @@ class DynamicModel:
         is least from each of the row's two lowest local minima among its window samples, within one
         sample step and the window (a pair that is not binding may pass closest between samples, where
         the samples alone were up to 3e-4 of d_min too far; a pair may dip twice, as when one UAV turns
-        back). A minimum whose samples, less the dip bound, stay above the report's best is skipped: it
-        cannot be lower. All searches of a window run in one compiled function (:mod:`.closest_search`)."""
+        back), and from the latest command switch of its UAVs inside the window (:meth:`_switches`). A
+        search whose samples, less the dip bound, stay above the report's best is skipped: it cannot be
+        lower. All searches of a window run in one compiled function (:mod:`.closest_search`)."""
         nlp, x = setup.nlp, motion["x"]
         structure = nlp.structure
         distance, when = (a.copy() for a in motion["closest"])
@@ -274,20 +276,44 @@ class DynamicModel:
         steps = (sample_t[..., -1] - sample_t[..., 0]) / structure.samples
         minima = _lowest_minima(sample_d)
         searches = {phase: [] for phase in windows}
-        for q, w, k in zip(*np.nonzero(minima)):
+
+        def search(q, w, k, start):
+            """A search from ``start`` within a sample step, near sample k, unless the dip lemma (which
+            bounds how far below its samples the distance can fall) says nothing there is lower."""
             d_w, t_w, step = sample_d[q, w], sample_t[q, w], steps[q, w]
-            # the dip lemma bounds how far below its samples the distance can fall
             f = d_w[max(k - 1, 0):k + 2] ** 2
-            if step > 0.0 and d_w[k] ** 2 - dip_margin(f.max(), self.row_vbar[q], self.row_abar[q], step) \
+            if step > 0.0 and f.min() - dip_margin(f.max(), self.row_vbar[q], self.row_abar[q], step) \
                     < distance[q] ** 2:
-                searches[windows[w]].append((q, max(t_w[k] - step, t_w[0]), min(t_w[k] + step, t_w[-1]),
-                                             _vertex(t_w[k], f, step) if 0 < k < count - 1 else t_w[k], step))
+                searches[windows[w]].append((q, max(start - step, t_w[0]), min(start + step, t_w[-1]), start, step))
+
+        for q, w, k in zip(*np.nonzero(minima)):
+            t_w = sample_t[q, w]
+            search(q, w, k, _vertex(t_w[k], sample_d[q, w, k - 1:k + 2] ** 2, steps[q, w]) if 0 < k < count - 1
+                   else t_w[k])
+        for (q, w), switch in self._switches(structure, windows, motion, sample_t):
+            search(q, w, int(np.argmin(np.abs(sample_t[q, w] - switch))), switch)
         for phase, spans in searches.items():
             found = closest_search.run(nlp.searches[phase], [x, setup.p, motion["anchors"]], spans, len(structure.rows))
             for q, d, t in found:
                 if d < distance[q]:
                     distance[q], when[q] = d, t
         return distance, when
+
+
+    @staticmethod
+    def _switches(structure, windows, motion, sample_t):
+        """((row, window), time) of the rows' UAVs' command switches strictly inside the rows' windows,
+        the latest first and at most one per row and window (with the two minima, the search's slots):
+        a switch (a UAV turning back, say) can make a dip that its window's samples straddle unseen."""
+        names = {"entry": ("t_turn", "t_brake"), "exit": ("t_exit",)}
+        out = []
+        for q, row in enumerate(structure.rows):
+            for w, phase in enumerate(windows):
+                lo, hi = sample_t[q, w, 0], sample_t[q, w, -1]
+                inside = [motion[name][i] for i in row if i >= 0 for name in names[phase]
+                          if lo < motion[name][i] < hi]
+                out += [((q, w), max(inside))] if inside else []
+        return out
 
 
 def _vertex(t, f, step: float) -> float:
