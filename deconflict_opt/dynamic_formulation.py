@@ -30,8 +30,9 @@ its chord minus ``F h²/8``. Hence if every sample satisfies
 
 then ``|r(t)| >= d`` for all t in the window. ``V̄`` is the sum of the two UAVs' largest speeds and
 ``Ā`` the sum of their largest accelerations (turn ``V ω`` plus braking or the acceleration limit),
-both from the vehicle parameters (:func:`motion_bounds`). The bound is conservative where a pair is
-close *during* a transient (the usual case has the transients far from the closest approach).
+both from the vehicle parameters and the speed laws (:meth:`.DynamicModel.motion_bounds`). The bound
+is conservative where a pair is close *during* a transient (the usual case has the transients far
+from the closest approach).
 """
 
 from __future__ import annotations
@@ -151,6 +152,8 @@ class DynamicNLP(CompiledNLP):
         closest = [[(ca.norm_2(self._legs(motions, par, row_par[q], a, b, 0.0, None)[0]), 0.0)]
                    for q, (a, b) in enumerate(rows)]  # the plan's closest approach per row: candidates
         sampled = [[] for _ in rows]  # ... and the window samples alone
+        # a window's ends are on straight lines (before, between and after the row's transients)
+        lines = {"entry": (None, "entry"), "exit": ("entry", "exit")}
         for phase in ("entry", "exit"):
             for k in range(s.samples + 1 if phase == "exit" or s.entry_samples else 0):
                 for q, (a, b) in enumerate(rows):
@@ -158,8 +161,12 @@ class DynamicNLP(CompiledNLP):
                     lo, hi = (0.0, t1) if phase == "entry" else (x_lo, t2)
                     h = (hi - lo) / s.samples
                     t = lo + h * k
-                    zone = ca.vertcat(row_par[q]["zx"], row_par[q]["zy"])
-                    r = (self._at(motions[b], par[b], phase, t) if b >= 0 else zone) - self._at(motions[a], par[a], phase, t)
+                    if k in (0, s.samples):
+                        r = self._legs(motions, par, row_par[q], a, b, t, lines[phase][k > 0])[0]
+                    else:
+                        zone = ca.vertcat(row_par[q]["zx"], row_par[q]["zy"])
+                        r = (self._at(motions[b], par[b], phase, t) if b >= 0 else zone) \
+                            - self._at(motions[a], par[a], phase, t)
                     sep.append(self._sampled(r, par, row_par[q], a, b, h))
                     closest[q].append((ca.norm_2(r), t))
                     sampled[q].append(closest[q][-1])

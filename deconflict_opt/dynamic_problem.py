@@ -79,7 +79,8 @@ class DynamicModel:
         uavs = enc.uavs
         self.n = len(uavs)
         time_weight = weights.time / np.array([weights.responsibility.get(u.name, 1.0) for u in uavs])
-        fastest = np.maximum(problem.speed0, problem.speed_hi)
+        self.fastest = fastest = np.maximum(problem.speed0, problem.speed_hi)
+        self.turn_rate, self.decel = np.zeros(self.n), np.zeros(self.n)  # (rad/s, m/s²; 0 where it may not)
         self.uav = {name: np.zeros(self.n) for name in UAV_PARAMETERS}
         for i, u in enumerate(uavs):
             v = u.vehicle
@@ -99,6 +100,7 @@ class DynamicModel:
                           abar=(vbar * omega if turns else 0.0) + decel)
             for name, value in values.items():
                 self.uav[name][i] = value
+            self.turn_rate[i], self.decel[i] = omega if turns else 0.0, decel
         rows = problem.structure.rows
         zone = problem.row_zones
         rows_d = np.array([z.radius if z else enc.d_min for z in zone])
@@ -142,7 +144,7 @@ class DynamicModel:
         nlp, built = dynamic_nlp_for(structure)
         self.build_time += time.perf_counter() - t if built else 0.0
         sigma = np.where(np.asarray(theta) < 0.0, -1.0, 1.0)
-        uav = dict(self.uav, sigma=sigma)
+        uav = dict(self.uav, sigma=sigma, **self.motion_bounds(laws))
         bounds = np.array([self._bounds(i, name, theta, speed, sigma, laws) for i, name in structure.variables])
         # (a hovering UAV that may only brake has V̄ = 0: its speed, fixed at 0, is scaled by 1 m/s)
         scale = np.array([1.0 if name == "theta" else (self.uav["vbar"][i] or 1.0) if name == "v_e"
@@ -169,6 +171,16 @@ class DynamicModel:
         f0 = float(nlp.objective(x0, pack(rows)))
         return SolveSetup(nlp, x0, pack(rows, f0 if f0 > 1e-12 else 1.0), lbx, ubx,
                           (structure, windows, tuple(rows["side_f"]), exit_lag), laws, scale)
+
+    def motion_bounds(self, laws) -> dict[str, np.ndarray]:
+        """Each UAV's largest speed ``vbar`` and acceleration ``abar`` under its speed laws (the dip
+        bound's): the programme speed unless it speeds up, the turn's ``V ω`` plus, unless it holds its
+        speed, the largest braking or acceleration. (``self.uav`` has the bounds over every law, for
+        what does not know the laws: the time before any pair can close to d, say. A hovering UAV
+        keeps that one: ``vbar`` also scales the cone constraints.)"""
+        vbar = np.where([law == "ramp_up" for law in laws], self.fastest, self.problem.speed0)
+        vbar = np.where(vbar > 0.0, vbar, self.uav["vbar"])
+        return {"vbar": vbar, "abar": vbar * self.turn_rate + np.where([law == "hold" for law in laws], 0.0, self.decel)}
 
     def _entry_duration(self, theta, speed, laws) -> float:
         """Length of the entry transients of a start with both onsets at 0."""
