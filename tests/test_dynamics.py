@@ -287,6 +287,31 @@ def test_planned_separation_of_every_pair_is_the_flown_one(case):
         assert plan.time == pytest.approx(fly_.time, abs=1e-3 * plan.time)
 
 
+def test_each_row_has_its_own_windows_over_its_own_transients():
+    """Three UAVs: every pair's exit window covers its own UAVs' exit transients, and need not cover the
+    third UAV's (a UAV's late exit widens only its own pairs' windows, hence their dip bounds)."""
+    from validation.dynamic import encounter
+
+    from deconflict_opt.dynamic_formulation import dynamic_nlp_for
+
+    res = dc.solve(encounter(5))
+    warm = res.warm
+    structure = warm["key"][1][0]
+    nlp, _ = dynamic_nlp_for(structure)
+    exit_end = nlp.report.named(warm["x"], warm["p"])["exit_end"].ravel()
+    scale = warm["p"][-2 - structure.n_vars:-2]
+    windows = [(warm["x"] * scale)[e] for e in structure.window_ends]
+    exits = np.array([m.return_time for m in res.manoeuvres])[list(structure.moving)]
+    assert len(windows) == 3
+    excluded = 0
+    for q, (_, x_lo, t2) in zip(structure.windowed, windows):
+        own = structure.movers(q)
+        assert x_lo <= exits[own].min() + 1e-6 and t2 >= exit_end[own].max() - 1e-6
+        other = [j for j in range(3) if j not in own]
+        excluded += bool(t2 < exit_end[other].max() - 1.0 or x_lo > exits[other].min() + 1.0)
+    assert excluded >= 1
+
+
 def _circling_search():
     """The compiled closest-approach search on two UAVs (one circling, one straight) and a zone centre,
     and the distance of a row at a time, from the same closed forms in numpy."""
