@@ -8,18 +8,12 @@ Separation ``D >= d`` holds **in continuous time** over the whole horizon, split
 
 1. *Entry window* ``[0, T1]``, ``T1`` the end of the last entry transient (settled turns included):
    ``N + 1`` equally spaced samples ``t_k`` (spacing ``h``) with the proven dip bound below.
-2. *Evasion legs* from ``T1``: both UAVs fly straight; their relative velocity stays outside the
+2. *Evasion legs* from ``T1``: every UAV flies straight; the pair's relative velocity stays outside the
    collision cone taken at the relative position at ``T1`` (exact for the straight lines, as in the
    instantaneous model; the evasion legs are held clear on their whole length).
 3. *Exit window* ``[X_lo, T2]`` from the first exit to the end of the last exit transient: samples as in 1.
-   Both exits come after both entry transients (``X_i >= T1``).
+   Every exit comes after every entry transient (``X_i >= T1``).
 4. *Final legs* from ``T2``: programme courses and speeds, the collision cone at ``T2``.
-
-The phases are **each row's own** (a pair, or a UAV and a zone): its windows cover its own UAVs'
-transients. Windows shared by all rows would couple them — one UAV's late exit would lengthen every
-row's exit window, hence its sample spacing and dip bound — and that coupling made nearby local
-optima, where the methods settled apart. A row of UAVs that all fly their programme has its windows
-at 0 (its cones alone: the programme lines).
 
 **Dip bound.** Let ``f(t) = |r(t)|²`` with ``|ṙ| <= V̄`` and ``|r̈| <= Ā`` on a sample interval of
 length ``h``. Then ``f'' = 2(|ṙ|² + r·r̈) <= 2(V̄² + R Ā)`` with ``R`` the largest ``|r|`` on the
@@ -30,9 +24,8 @@ its chord minus ``F h²/8``. Hence if every sample satisfies
 
 then ``|r(t)| >= d`` for all t in the window. ``V̄`` is the sum of the two UAVs' largest speeds and
 ``Ā`` the sum of their largest accelerations (turn ``V ω`` plus braking or the acceleration limit),
-both from the vehicle parameters and the speed laws (:meth:`.DynamicModel.motion_bounds`). The bound
-is conservative where a pair is close *during* a transient (the usual case has the transients far
-from the closest approach).
+both from the vehicle parameters (:func:`motion_bounds`). The bound is conservative where a pair is
+close *during* a transient (the usual case has the transients far from the closest approach).
 """
 
 from __future__ import annotations
@@ -50,10 +43,10 @@ from .formulation import Buffered, CompiledNLP, SeparationRows, compiled
 UAV_PARAMETERS = ("x0", "y0", "k0", "v0", "omega", "tau", "kdrag", "v_p", "accel", "sigma",
                   "wk", "wv", "wt", "vbar", "abar")
 ROW_PARAMETERS = ("d", "zx", "zy", "side_e", "side_f")
-WINDOW_ENDS = ("t1", "x_lo", "t2")
-"""A row's windows' ends, decision variables too (of UAV index ``-1 - row``): any ``T1 >=`` both entry
-ends, ``T1 <= X_lo <=`` both exits and ``T2 >=`` both exit ends make the four phases cover the horizon,
-and the constraints stay smooth (a min or max over the UAVs would not be)."""
+WINDOW_VARIABLES = ((-1, "t1"), (-1, "x_lo"), (-1, "t2"))
+"""The windows' ends, decision variables too: any ``T1 >= every entry end``, ``T1 <= X_lo <= every exit``
+and ``T2 >= every exit end`` make the four phases cover the horizon, and the constraints stay smooth
+(a min or max over the UAVs would not be)."""
 WINDOW_NUDGE = 1e-8
 """Weight of the windows' scaled lengths in what the solvers minimise (they are flat directions)."""
 SAMPLES = 12
@@ -88,7 +81,7 @@ class DynamicStructure(SeparationRows):
             if kind.speed_law != "hold":
                 out += [(i, "v_e"), (i, "t_brake")]
             out.append((i, "t_exit"))
-        return tuple(out) + tuple((-1 - q, end) for q in self.windowed for end in WINDOW_ENDS)
+        return tuple(out) + WINDOW_VARIABLES
 
     @property
     def n_vars(self) -> int:
@@ -97,21 +90,6 @@ class DynamicStructure(SeparationRows):
     @property
     def moving(self) -> tuple[int, ...]:
         return tuple(i for i, k in enumerate(self.kinds) if k is not None)
-
-    @cached_property
-    def windowed(self) -> tuple[int, ...]:
-        """The rows with a UAV that manoeuvres (the others have their windows at 0)."""
-        return tuple(q for q, row in enumerate(self.rows) if set(row) & set(self.moving))
-
-    @cached_property
-    def window_ends(self) -> np.ndarray:
-        """Positions of each windowed row's (T1, X_lo, T2) among the decision variables, (row, 3)."""
-        first = self.n_vars - 3 * len(self.windowed)
-        return first + np.arange(3 * len(self.windowed)).reshape(-1, 3)
-
-    def movers(self, q: int) -> list[int]:
-        """The UAVs of row q that manoeuvre, by their place in :attr:`moving`."""
-        return [self.moving.index(i) for i in self.rows[q] if i in self.moving]
 
     @cached_property
     def exits(self) -> list[int]:
@@ -136,43 +114,36 @@ class DynamicNLP(CompiledNLP):
         var = {key: x[k] * scale[k] for k, key in enumerate(s.variables)}
         motions = [self._motion(kind, par[i], var, i) for i, kind in enumerate(s.kinds)]
         moving = [motions[i] for i in s.moving]
-        windows = [tuple(var[(-1 - q, end)] for end in WINDOW_ENDS) if q in s.windowed else (0.0, 0.0, 0.0)
-                   for q in range(len(rows))]
+        t1, x_lo, t2 = (var[key] for key in WINDOW_VARIABLES)
         f = 0.0
         for i in s.moving:
             m, q = motions[i], par[i]
             f += q["wk"] * m.theta ** 2 + q["wv"] * (m.v_e - q["v0"]) ** 2 + q["wt"] * m.time_loss() ** 2
-        order = []
-        for q in s.windowed:
-            t1, x_lo, t2 = windows[q]
-            own = [moving[j] for j in s.movers(q)]
-            order += [m.entry_end - t1 for m in own] + [x_lo - m.t_exit for m in own]
-            order += [m.exit_end - t2 for m in own] + [t1 - x_lo] + ([] if s.entry_samples else [t1 - p[-2]])
+        order = [m.entry_end - t1 for m in moving] + [x_lo - m.t_exit for m in moving]
+        order += [m.exit_end - t2 for m in moving] + [t1 - x_lo] + ([] if s.entry_samples else [t1 - p[-2]])
         sep = []
         closest = [[(ca.norm_2(self._legs(motions, par, row_par[q], a, b, 0.0, None)[0]), 0.0)]
                    for q, (a, b) in enumerate(rows)]  # the plan's closest approach per row: candidates
         sampled = [[] for _ in rows]  # ... and the window samples alone
-        # a window's ends are on straight lines (before, between and after the row's transients)
+        # a window's ends are on straight lines (before, between and after the transients)
         lines = {"entry": (None, "entry"), "exit": ("entry", "exit")}
-        for phase in ("entry", "exit"):
+        for window, phase in (((0.0, t1), "entry"), ((x_lo, t2), "exit")):
+            lo, hi = window
+            h = (hi - lo) / s.samples
             for k in range(s.samples + 1 if phase == "exit" or s.entry_samples else 0):
+                t = lo + h * k
+                ends = k in (0, s.samples)
+                at = None if ends else [self._at(motions[i], par[i], phase, t) for i in range(n)]
                 for q, (a, b) in enumerate(rows):
-                    t1, x_lo, t2 = windows[q]
-                    lo, hi = (0.0, t1) if phase == "entry" else (x_lo, t2)
-                    h = (hi - lo) / s.samples
-                    t = lo + h * k
-                    if k in (0, s.samples):
+                    if ends:
                         r = self._legs(motions, par, row_par[q], a, b, t, lines[phase][k > 0])[0]
                     else:
-                        zone = ca.vertcat(row_par[q]["zx"], row_par[q]["zy"])
-                        r = (self._at(motions[b], par[b], phase, t) if b >= 0 else zone) \
-                            - self._at(motions[a], par[a], phase, t)
+                        r = (at[b] if b >= 0 else ca.vertcat(row_par[q]["zx"], row_par[q]["zy"])) - at[a]
                     sep.append(self._sampled(r, par, row_par[q], a, b, h))
                     closest[q].append((ca.norm_2(r), t))
                     sampled[q].append(closest[q][-1])
+            start, end = (t1, x_lo) if phase == "entry" else (t2, None)
             for q, (a, b) in enumerate(rows):
-                t1, x_lo, t2 = windows[q]
-                start, end = (t1, x_lo) if phase == "entry" else (t2, None)
                 r, w = self._legs(motions, par, row_par[q], a, b, start, phase)
                 sep.append(self._cone(r, w, row_par[q], par, a, b, phase))
                 tau = ca.fmax(ca.dot(r, w) / (ca.dot(w, w) + 1e-300), 0.0)
@@ -201,8 +172,7 @@ class DynamicNLP(CompiledNLP):
 
     def regularisation(self, x):
         """The windows' nudge (their scaled lengths; numbers or CasADi)."""
-        ends = self.structure.window_ends
-        return WINDOW_NUDGE * sum(x[int(t1)] + x[int(t2)] - x[int(x_lo)] for t1, x_lo, t2 in ends)
+        return WINDOW_NUDGE * (x[-3] + x[-1] - x[-2])
 
     @staticmethod
     def _motion(kind, par, var, i):

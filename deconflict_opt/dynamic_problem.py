@@ -79,8 +79,7 @@ class DynamicModel:
         uavs = enc.uavs
         self.n = len(uavs)
         time_weight = weights.time / np.array([weights.responsibility.get(u.name, 1.0) for u in uavs])
-        self.fastest = fastest = np.maximum(problem.speed0, problem.speed_hi)
-        self.turn_rate, self.decel = np.zeros(self.n), np.zeros(self.n)  # (rad/s, m/s²; 0 where it may not)
+        fastest = np.maximum(problem.speed0, problem.speed_hi)
         self.uav = {name: np.zeros(self.n) for name in UAV_PARAMETERS}
         for i, u in enumerate(uavs):
             v = u.vehicle
@@ -100,7 +99,6 @@ class DynamicModel:
                           abar=(vbar * omega if turns else 0.0) + decel)
             for name, value in values.items():
                 self.uav[name][i] = value
-            self.turn_rate[i], self.decel[i] = omega if turns else 0.0, decel
         rows = problem.structure.rows
         zone = problem.row_zones
         rows_d = np.array([z.radius if z else enc.d_min for z in zone])
@@ -144,7 +142,7 @@ class DynamicModel:
         nlp, built = dynamic_nlp_for(structure)
         self.build_time += time.perf_counter() - t if built else 0.0
         sigma = np.where(np.asarray(theta) < 0.0, -1.0, 1.0)
-        uav = dict(self.uav, sigma=sigma, **self.motion_bounds(laws))
+        uav = dict(self.uav, sigma=sigma)
         bounds = np.array([self._bounds(i, name, theta, speed, sigma, laws) for i, name in structure.variables])
         # (a hovering UAV that may only brake has V̄ = 0: its speed, fixed at 0, is scaled by 1 m/s)
         scale = np.array([1.0 if name == "theta" else (self.uav["vbar"][i] or 1.0) if name == "v_e"
@@ -171,16 +169,6 @@ class DynamicModel:
         f0 = float(nlp.objective(x0, pack(rows)))
         return SolveSetup(nlp, x0, pack(rows, f0 if f0 > 1e-12 else 1.0), lbx, ubx,
                           (structure, windows, tuple(rows["side_f"]), exit_lag), laws, scale)
-
-    def motion_bounds(self, laws) -> dict[str, np.ndarray]:
-        """Each UAV's largest speed ``vbar`` and acceleration ``abar`` under its speed laws (the dip
-        bound's): the programme speed unless it speeds up, the turn's ``V ω`` plus, unless it holds its
-        speed, the largest braking or acceleration. (``self.uav`` has the bounds over every law, for
-        what does not know the laws: the time before any pair can close to d, say. A hovering UAV
-        keeps that one: ``vbar`` also scales the cone constraints.)"""
-        vbar = np.where([law == "ramp_up" for law in laws], self.fastest, self.problem.speed0)
-        vbar = np.where(vbar > 0.0, vbar, self.uav["vbar"])
-        return {"vbar": vbar, "abar": vbar * self.turn_rate + np.where([law == "hold" for law in laws], 0.0, self.decel)}
 
     def _entry_duration(self, theta, speed, laws) -> float:
         """Length of the entry transients of a start with both onsets at 0."""
@@ -227,23 +215,22 @@ class DynamicModel:
             if ww > 0.0:
                 later = max(later, -float(r @ w) / ww)
         x[exits] = (later + lag * t1) / self.time_scale
-        return self._covering(structure, nlp.report.named(x, p), x)
-
-    def _covering(self, structure, report, x):
-        """``x`` with each row's windows just covering its transients: T1 its last entry end, X_lo its
-        first exit, T2 its last exit end."""
-        out = x.copy()
-        entry, exit_ = (report[key].ravel() / self.time_scale for key in ("entry_end", "exit_end"))
-        exits = x[structure.exits]
-        for q, ends in zip(structure.windowed, structure.window_ends):
-            own = structure.movers(q)
-            out[ends] = np.max(entry[own]), np.min(exits[own]), np.max(exit_[own])
-        return out
+        t2 = float(np.max(nlp.report.named(x, p)["exit_end"]))
+        x[-3:] = np.array([t1, later + lag * t1, t2]) / self.time_scale
+        return x
 
     def tight_windows(self, setup: SolveSetup, x):
-        """``x`` with the windows just covering its transients, or None when they do already."""
-        out = self._covering(setup.nlp.structure, setup.nlp.report.named(x, setup.p), x)
-        return None if np.allclose(out, x, rtol=1e-9, atol=1e-12) else out
+        """``x`` with the windows just covering its transients (T1 the last entry end, X_lo the first exit,
+        T2 the last exit end), or None when they do already."""
+        structure = setup.nlp.structure
+        report = setup.nlp.report.named(x, setup.p)
+        windows = np.array([float(np.max(report["entry_end"])) / self.time_scale, float(np.min(x[structure.exits])),
+                            float(np.max(report["exit_end"])) / self.time_scale])
+        if np.allclose(windows, x[-3:], rtol=1e-9, atol=1e-12):
+            return None
+        out = x.copy()
+        out[-3:] = windows
+        return out
 
     def motion(self, setup: SolveSetup, x) -> tuple[bool, dict]:
         """Whether every constraint holds at x (re-evaluated here: the solver's word is not the
@@ -314,9 +301,9 @@ class DynamicModel:
 
     @staticmethod
     def _switches(structure, windows, motion, sample_t):
-        """((row, window), time) of the rows' UAVs' command switches strictly inside the rows' windows,
-        the latest first and at most one per row and window (with the two minima, the search's slots):
-        a switch (a UAV turning back, say) can make a dip that its window's samples straddle unseen."""
+        """((row, window), time) of the rows' UAVs' command switches strictly inside the windows, the
+        latest first and at most one per row and window (with the two minima, the search's slots): a
+        switch (a UAV turning back, say) can make a dip that its window's samples straddle unseen."""
         names = {"entry": ("t_turn", "t_brake"), "exit": ("t_exit",)}
         out = []
         for q, row in enumerate(structure.rows):

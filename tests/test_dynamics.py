@@ -72,34 +72,6 @@ def test_planned_motion_equals_the_flight_simulation(model, law):
             assert abs(speed[0] - state[4]) <= 1e-7 * v0
 
 
-@pytest.mark.parametrize("model,law", CASES)
-def test_dip_bound_speed_and_acceleration_hold_on_the_flown_motion(model, law):
-    """The dip bound's V̄ and Ā of a speed law (``DynamicModel.motion_bounds``) bound the speed and the
-    acceleration of the ODE flight of a manoeuvre under that law: turn, braking, exit and return."""
-    from deconflict_opt.dynamic_problem import DynamicModel
-    from deconflict_opt.optimiser import _Problem
-
-    v = dc.Vehicle.load(model)
-    v0 = 0.5 * (max(v.min_speed, 1.0) + v.max_speed)
-    v_e = {"ramp_up": v.max_speed, "hold": v0}.get(law, max(v.min_speed, 0.5 * v0))
-    theta, omega = math.radians(60.0), math.radians(v.max_turn_rate_deg_s)
-    uav = dc.UAV("A", 0.0, 0.0, 30.0, v0, v)
-    far = dc.UAV("B", 1e6, 1e6, 0.0, v0, v)
-    problem = _Problem(dc.Encounter((uav, far), 10.0), dc.Weights(), dc.Limits(max_speed_factor=v.max_speed / v0))
-    bounds = DynamicModel(problem, dc.Weights()).motion_bounds((law, "hold"))
-    settle = theta / omega + 20 * v.turn_lag
-    t_exit = settle + 60.0
-    flight = fly(uav, Manoeuvre("A", 0.0, v_e, 0.0, 0.0, LAW_LABEL[law], t_exit, math.degrees(theta)))
-    dt = 1e-3 * min(v.turn_lag, 1.0)
-    t = np.arange(0.0, t_exit + settle + 60.0, dt)
-    _, _, course, _, speed = flight.state(t)
-    velocity = speed * np.array([np.sin(course), np.cos(course)])
-    acceleration = np.hypot(*np.gradient(velocity, dt, axis=1))
-    assert speed.max() <= bounds["vbar"][0] * (1 + 1e-9)
-    assert acceleration.max() <= bounds["abar"][0] * (1 + 1e-3)
-    assert acceleration.max() >= 0.5 * bounds["abar"][0]  # (not vacuous: the bound is of the right size)
-
-
 def test_turn_is_aperiodic_and_rate_limited():
     v = dc.Vehicle.load("paper")
     omega, theta = math.radians(v.max_turn_rate_deg_s), math.radians(30.0)
@@ -285,31 +257,6 @@ def test_planned_separation_of_every_pair_is_the_flown_one(case):
         assert (plan.first, plan.second) == (fly_.first, fly_.second)
         assert plan.distance == pytest.approx(fly_.distance, rel=1e-6)
         assert plan.time == pytest.approx(fly_.time, abs=1e-3 * plan.time)
-
-
-def test_each_row_has_its_own_windows_over_its_own_transients():
-    """Three UAVs: every pair's exit window covers its own UAVs' exit transients, and need not cover the
-    third UAV's (a UAV's late exit widens only its own pairs' windows, hence their dip bounds)."""
-    from validation.dynamic import encounter
-
-    from deconflict_opt.dynamic_formulation import dynamic_nlp_for
-
-    res = dc.solve(encounter(5))
-    warm = res.warm
-    structure = warm["key"][1][0]
-    nlp, _ = dynamic_nlp_for(structure)
-    exit_end = nlp.report.named(warm["x"], warm["p"])["exit_end"].ravel()
-    scale = warm["p"][-2 - structure.n_vars:-2]
-    windows = [(warm["x"] * scale)[e] for e in structure.window_ends]
-    exits = np.array([m.return_time for m in res.manoeuvres])[list(structure.moving)]
-    assert len(windows) == 3
-    excluded = 0
-    for q, (_, x_lo, t2) in zip(structure.windowed, windows):
-        own = structure.movers(q)
-        assert x_lo <= exits[own].min() + 1e-6 and t2 >= exit_end[own].max() - 1e-6
-        other = [j for j in range(3) if j not in own]
-        excluded += bool(t2 < exit_end[other].max() - 1.0 or x_lo > exits[other].min() + 1.0)
-    assert excluded >= 1
 
 
 def _circling_search():
