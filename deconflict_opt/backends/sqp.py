@@ -39,8 +39,9 @@ from . import BackendResult
 MAX_ITER = 100
 STEP_TOL = 1e-10          # converged when the step (relative to 1 + |x|) is below this ...
 FEAS_TOL = 1e-9           # ... and the constraints are violated by less than this (m/s)
-DECREASE_TOL = 1e-10      # ... or the step's predicted decrease, relative to 1 + |f| (f ~ 1: scaled), is below this
-STALL_DECREASE = 1e-7     # ... or the line search stalls on a step predicting less than this (relative)
+DECREASE_TOL = 1e-9       # ... or the step's predicted decrease, relative to 1 + |f| (f ~ 1: scaled), is below this
+STALL_DECREASE = 1e-7     # ... or the line search stalls on a step predicting less than this (relative) ...
+STALL_ALPHA = 1e-2        # ... taking less than this share of it (the model is poor along a nearly flat step)
 STALLED = "converged (line search stalled, predicted gain below tolerance)"
 CHORD_STEP = 1e-2         # after a full step below this (relative), the next iteration keeps the Hessian (a chord
                           # step: it converges at a rate of about the step since the Hessian's evaluation, and
@@ -53,6 +54,8 @@ AUGMENT_AFTER = 30        # iterations with the floored Hessian before it is aug
 AUGMENT_FACTORS = (1.0, 10.0, 100.0, 1e3)
 """Multiples of the Hessian's most negative eigenvalue tried as the weight of the active normals
 (:func:`_augmented`)."""
+PENALTY_MARGIN = 1.5      # the merit's penalty over the largest multiplier, at least ...
+PENALTY_SPAN = 10.0       # ... and at most this times that after a step that was not elastic
 ACTIVE_LAM = 1e-9         # a constraint whose QP multiplier exceeds this (relative to 1 + the largest) is active
 ELASTIC = 1e3             # price of a unit of elastic slack, relative to 1 + |∇f|
 ELASTIC_PATIENCE = 5      # elastic steps in a row before the choice of sides is declared infeasible
@@ -246,6 +249,14 @@ class _Solve:
         on_bound = (x <= self.lbx) | (x >= self.ubx)
         return np.vstack([rows, np.eye(x.size)[on_bound]])
 
+    def update_penalty(self, lam, elastic: bool) -> None:
+        """The l1 merit's penalty: at least ``PENALTY_MARGIN`` × the largest multiplier (the exact-penalty
+        threshold), and, after a step that was not elastic, at most ``PENALTY_SPAN`` times that: an elastic
+        step's multipliers are its slack price, and a penalty kept at that size makes the merit function
+        all violation, its line searches taking slivers of steps along curved constraints."""
+        needed = PENALTY_MARGIN * float(lam.max(initial=0.0))
+        self.penalty = max(self.penalty, needed) if elastic else max(needed, min(self.penalty, PENALTY_SPAN * needed))
+
     def merit(self, f: float, g) -> float:
         return f + self.penalty * _violation(g, self.ubg)
 
@@ -275,7 +286,7 @@ class _Solve:
         gain, rounding or kinks: converged, the iterate and its QP multipliers are the answer)."""
         move, alpha = self.line_search(step)
         point = step.point
-        if alpha <= 1e-6 and abs(float(point.grad @ step.d)) <= STALL_DECREASE * (1.0 + abs(point.f)) \
+        if alpha <= STALL_ALPHA and abs(float(point.grad @ step.d)) <= STALL_DECREASE * (1.0 + abs(point.f)) \
                 and point.worst <= FEAS_TOL:
             return point.x, step.lam, True
         return np.clip(point.x + move, self.lbx, self.ubx), (1.0 - alpha) * lam + alpha * step.lam, False
@@ -381,7 +392,7 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
             lam = lam_qp  # (a zero step is a KKT point whatever the Hessian: a chord step may decide it)
             status, reason, it = Status.OPTIMAL, "converged", k
             break
-        run.penalty = max(run.penalty, 1.5 * float(lam_qp.max(initial=0.0)))
+        run.update_penalty(lam_qp, elastic)
         step = _Step(point, d, lam_qp, elastic, run.merit_of(point), float(point.grad @ d) - run.penalty * point.violation)
         # the next iteration keeps the Hessian while the steps are small (and, augmented, contracting: the
         # augmented Hessian is stiff along the normals, its steps small also where they are not converging)
