@@ -291,3 +291,19 @@ def test_replanning_the_instantaneous_model_keeps_the_choice():
     replanned = solve(moved, weights=Weights(speed=0.0), warm_start=first, keep_choice=True)
     assert replanned.objective == pytest.approx(solve(moved, weights=Weights(speed=0.0)).objective, rel=1e-6)
     assert replanned.verify().ok
+
+
+def test_sqp_penalty_comes_down_after_the_elastic_phase():
+    """The SQP's l1 merit penalty: raised to an elastic step's slack price, brought back within
+    [PENALTY_MARGIN, PENALTY_MARGIN × PENALTY_SPAN] × the largest multiplier by the next step that
+    is not elastic (a penalty thousands of times too large made line searches crawl), never below."""
+    from deconflict_opt.backends import sqp
+
+    run = object.__new__(sqp._Solve)  # (update_penalty needs only the penalty)
+    run.penalty = 1.0
+    margin, span = sqp.PENALTY_MARGIN, sqp.PENALTY_SPAN
+    for lam, elastic, expected in ((1e4, True, margin * 1e4), (2.0, False, margin * span * 2.0),
+                                   (100.0, False, margin * 100.0), (1.0, True, margin * 100.0),
+                                   (1.0, False, margin * span * 1.0)):
+        run.update_penalty(np.array([0.0, lam]), elastic)
+        assert run.penalty == pytest.approx(expected)
