@@ -276,19 +276,20 @@ class DynamicModel:
         minima = _lowest_minima(sample_d)
         searches = {phase: [] for phase in windows}
 
-        def search(q, w, k, start):
-            """A search from ``start`` within a sample step, near sample k, unless the dip lemma (which
-            bounds how far below its samples the distance can fall) says nothing there is lower."""
+        def search(q, w, k, start=None):
+            """A search from ``start`` (default: sample k's parabola vertex) within a sample step, near
+            sample k, unless the dip lemma (which bounds how far below its samples the distance can
+            fall) says nothing there is lower."""
             d_w, t_w, step = sample_d[q, w], sample_t[q, w], steps[q, w]
             f = d_w[max(k - 1, 0):k + 2] ** 2
+            if start is None:
+                start = _vertex(t_w[k], f, step) if 0 < k < count - 1 else t_w[k]
             if step > 0.0 and f.min() - dip_margin(f.max(), self.row_vbar[q], self.row_abar[q], step) \
                     < distance[q] ** 2:
                 searches[windows[w]].append((q, max(start - step, t_w[0]), min(start + step, t_w[-1]), start, step))
 
         for q, w, k in zip(*np.nonzero(minima)):
-            t_w = sample_t[q, w]
-            search(q, w, k, _vertex(t_w[k], sample_d[q, w, k - 1:k + 2] ** 2, steps[q, w]) if 0 < k < count - 1
-                   else t_w[k])
+            search(q, w, k)
         for (q, w), switch in self._switches(structure, windows, motion, sample_t):
             search(q, w, int(np.argmin(np.abs(sample_t[q, w] - switch))), switch)
         for phase, spans in searches.items():
@@ -298,12 +299,11 @@ class DynamicModel:
                     distance[q], when[q] = d, t
         return distance, when
 
-
     @staticmethod
     def _switches(structure, windows, motion, sample_t):
-        """((row, window), time) of the rows' UAVs' command switches strictly inside the windows, the
-        latest first and at most one per row and window (with the two minima, the search's slots): a
-        switch (a UAV turning back, say) can make a dip that its window's samples straddle unseen."""
+        """((row, window), time) of the latest command switch of each row's UAVs strictly inside each
+        window, if any (one per row and window: with the two minima, the search's slots). A switch (a
+        UAV turning back, say) can make a dip that its window's samples straddle unseen."""
         names = {"entry": ("t_turn", "t_brake"), "exit": ("t_exit",)}
         out = []
         for q, row in enumerate(structure.rows):
