@@ -307,3 +307,28 @@ def test_sqp_penalty_comes_down_after_the_elastic_phase():
                                    (1.0, False, margin * span * 1.0)):
         run.update_penalty(np.array([0.0, lam]), elastic)
         assert run.penalty == pytest.approx(expected)
+
+
+def test_sqp_elastic_subproblem_of_an_infeasible_linearisation_is_solved():
+    """A real subproblem (3 paper UAVs, seed 407 of the dynamic campaign, the first iteration from the
+    cheapest passing sides) whose linearised separation constraints are infeasible: its elastic QP, with
+    a Hessian of eigenvalues 1e-4 to 92 against a slack price of 8.9e3, is solved by either back-end
+    (with a slack curvature of 1e-9 both failed, and the SQP with them), and both give the same step."""
+    from pathlib import Path
+
+    import qpsolvers
+
+    from deconflict_opt.backends import sqp
+
+    data = np.load(Path(__file__).parent / "data" / "infeasible_linearisation.npz")
+    m = data["rhs"].size
+    steps = {}
+    for name in ("osqp", "daqp"):
+        assert sqp._qp_once(qpsolvers, data["hessian"], data["grad"], data["jac"], data["rhs"], data["lo"],
+                            data["hi"], name) is None  # the linearisation is infeasible: the elastic QP it is
+        out = sqp._qp_step(qpsolvers, data["hessian"], data["grad"], -data["rhs"], data["jac"], np.zeros(m),
+                           data["lo"], data["hi"], name)
+        assert out is not None and out[2], name
+        steps[name] = out[0]
+        assert np.all(out[0] >= data["lo"] - 1e-9) and np.all(out[0] <= data["hi"] + 1e-9)
+    np.testing.assert_allclose(steps["osqp"], steps["daqp"], atol=1e-6)

@@ -58,6 +58,8 @@ PENALTY_MARGIN = 1.5      # the merit's penalty over the largest multiplier, at 
 PENALTY_SPAN = 10.0       # ... and at most this times that after a step that was not elastic
 ACTIVE_LAM = 1e-9         # a constraint whose QP multiplier exceeds this (relative to 1 + the largest) is active
 ELASTIC = 1e3             # price of a unit of elastic slack, relative to 1 + |∇f|
+ELASTIC_CURVATURE = 1e-6  # of the slacks in the elastic QP, which keeps it strictly convex (with 1e-9 against ρ ~ 1e3
+                          # and H up to 1e3, daqp failed on it, and the solve with it; the steps are the same)
 ELASTIC_PATIENCE = 5      # elastic steps in a row before the choice of sides is declared infeasible
 MAX_SOC = 4               # second-order corrections per iteration (IPOPT's max_soc) ...
 KAPPA_SOC = 0.99          # ... each to cut the constraint violation at least by this factor (IPOPT's kappa_soc)
@@ -166,7 +168,7 @@ def _qp_step(qpsolvers, h, grad, g, jac, ubg, lo, hi, solver, dual=None):
     rho = ELASTIC * (1.0 + float(np.max(np.abs(grad), initial=0.0)))
     P = np.zeros((n + m, n + m))
     P[:n, :n] = h
-    P[n:, n:] = 1e-9 * np.eye(m)  # keeps the elastic QP strictly convex
+    P[n:, n:] = ELASTIC_CURVATURE * np.eye(m)
     sol = _qp(qpsolvers, P, np.concatenate([grad, rho * np.ones(m)]), np.hstack([jac, -np.eye(m)]), ubg - g,
               np.concatenate([lo, np.zeros(m)]), np.concatenate([hi, np.full(m, np.inf)]), solver)
     if sol is None:
