@@ -222,14 +222,37 @@ class DynamicModel:
     def tight_windows(self, setup: SolveSetup, x):
         """``x`` with the windows just covering its transients (T1 the last entry end, X_lo the first exit,
         T2 the last exit end), or None when they do already."""
-        structure = setup.nlp.structure
-        report = setup.nlp.report.named(x, setup.p)
-        windows = np.array([float(np.max(report["entry_end"])) / self.time_scale, float(np.min(x[structure.exits])),
-                            float(np.max(report["exit_end"])) / self.time_scale])
-        if np.allclose(windows, x[-3:], rtol=1e-9, atol=1e-12):
+        out = self._tight(setup, x)
+        return None if np.allclose(out[-3:], x[-3:], rtol=1e-9, atol=1e-12) else out
+
+    def moved_exits(self, setup: SolveSetup, x, toward: str, factor: float):
+        """``x`` with exits moved, the windows then just covering the transients (None when none moves):
+        each exit's time after the entry window's end scaled by ``factor`` (``toward="earlier"``), only
+        the first exit's (``"first"``), or each one's time after the first exit (``"closer"``)."""
+        exits = np.asarray(setup.nlp.structure.exits)
+        anchor = float(np.min(x[exits])) if toward == "closer" else x[-3]
+        moved = exits[np.argmin(x[exits])][None] if toward == "first" else exits
+        out = x.copy()
+        out[moved] = anchor + factor * (x[moved] - anchor)
+        return None if np.allclose(out[exits], x[exits], rtol=1e-9, atol=1e-12) else self._tight(setup, out)
+
+    def longer_entry_window(self, setup: SolveSetup, x):
+        """``x`` with the entry window's end halfway to the latest it may be: the first exit, or ``T_cap``
+        when the window is not sampled. The evasion legs are held clear by their cone from that end on
+        (and before it by the window's samples or ``T_cap``): where it lies decides which binds."""
+        latest = x[-2] if setup.nlp.structure.entry_samples else min(x[-2], self.entry_cap / self.time_scale)
+        if latest <= x[-3]:
             return None
         out = x.copy()
-        out[-3:] = windows
+        out[-3] = 0.5 * (x[-3] + latest)
+        return out
+
+    def _tight(self, setup: SolveSetup, x):
+        structure = setup.nlp.structure
+        report = setup.nlp.report.named(x, setup.p)
+        out = x.copy()
+        out[-3:] = np.array([float(np.max(report["entry_end"])) / self.time_scale, float(np.min(x[structure.exits])),
+                             float(np.max(report["exit_end"])) / self.time_scale])
         return out
 
     def motion(self, setup: SolveSetup, x) -> tuple[bool, dict]:

@@ -45,6 +45,10 @@ STOP_TOL = SAME_MOTION_TOL
 EXIT_LAGS = (0.0, 2.0)
 """Exit guesses (entry transients after the evasion legs' closest approach) re-tried at the best choice
 (the first also at the next best)."""
+EXIT_MOVES = (("earlier", 0.8), ("earlier", 0.95), ("first", 0.95), ("closer", 0.5))
+"""Restarts of the best answer with its exits moved (:meth:`.DynamicModel.moved_exits`): an exit can
+settle where the exit window's samples bind it, and the window's length, which every exit sets, sets
+their dip bounds; from an earlier exit the solvers often reach a cheaper optimum that no guess led to."""
 OBJECTIVE_FLOOR = 1e-12
 """Below this the start's objective is not used to scale the NLP (the programme itself, f = 0)."""
 
@@ -505,11 +509,13 @@ class _Search:
         setup = self.prepare(theta, speed, sides, laws, exit_lag, self.warm if from_warm else previous)
         if from_warm and warm_choice(self.warm, setup.key[0]) is None:
             return  # the warm Resolution is of another NLP structure: nothing to start from
-        key = (sides, setup.key) + ((tuple(np.round(theta, 9)), tuple(np.round(speed, 9))) if distinct else ())
+        origin = () if previous is None else (tuple(np.round(previous["x"], 9)),)
+        key = (sides, setup.key) + ((tuple(np.round(theta, 9)), tuple(np.round(speed, 9))) + origin if distinct else ())
         if key in self.seen:
             return
         self.seen.add(key)
-        mult = self.warm if self.warm.get("key") == (sides, setup.key) else {}
+        mult = previous if previous is not None and "lam_g" in previous else \
+            self.warm if self.warm.get("key") == (sides, setup.key) else {}
         built = setup.nlp.lazy_build_time
         res = self.backend(setup.nlp, setup.x0, setup.p, setup.lbx, setup.ubx, 0.0, mult.get("lam_g"),
                            mult.get("lam_x"), hessian0=mult.get("hessian"))
@@ -579,14 +585,26 @@ class _DynamicSearch(_Search):
                 for lag in lags:
                     self.attempt(f"choice {sides}, exit guess × {lag:g}", motion["theta"], motion["v_e"],
                                  dict(enumerate(sides)), False, setup.laws, lag)
-            for _, motion, _, sides, setup in self.cheapest_choices(1):
-                tight = self.model.tight_windows(setup, motion["x"])
-                if tight is not None:
-                    self.attempt(f"choice {sides}, windows reset to the transients", motion["theta"], motion["v_e"],
-                                 dict(enumerate(sides)), True, setup.laws, setup.key[-1],
-                                 previous={"key": (sides, setup.key), "x": tight, "p": setup.p})
+            for answer in self.cheapest_choices(1):
+                self.restart(answer, "windows reset to the transients", self.model.tight_windows(answer[4], answer[1]["x"]))
+            for answer in self.cheapest_choices(1):
+                setup, x = answer[4], answer[1]["x"]
+                restarts = [(f"exits {toward} × {factor:g}", self.model.moved_exits(setup, x, toward, factor))
+                            for toward, factor in EXIT_MOVES]
+                restarts.append(("entry window longer", self.model.longer_entry_window(setup, x)))
+                for label, start in restarts:
+                    self.restart(answer, label, start)
             best = min(self.answers, key=lambda a: a[0])
         return best
+
+    def restart(self, answer, label, x) -> None:
+        """An answer's choice solved again from ``x`` (its solution changed; None: skipped), with its
+        multipliers: IPOPT, started cold, re-centres in its barrier and finds the same optimum again."""
+        if x is not None:
+            _, motion, res, sides, setup = answer
+            self.attempt(f"choice {sides}, {label}", motion["theta"], motion["v_e"], dict(enumerate(sides)), True,
+                         setup.laws, setup.key[-1], previous={"key": (sides, setup.key), "x": x, "p": setup.p,
+                                                              "lam_g": res.lam_g, "lam_x": res.lam_x})
 
     def cheapest_choices(self, count: int) -> list:
         """The best answer of each of the ``count`` cheapest discrete choices (passing sides, speed laws)."""

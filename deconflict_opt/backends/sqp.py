@@ -36,7 +36,8 @@ from ..formulation import InstantaneousNLP
 from ..status import Status
 from . import BackendResult
 
-MAX_ITER = 100
+MAX_ITER = 300            # (a crawl along a nearly flat valley, a turn onset and the entry window's end moving
+                          # together by equal steps, took 240 iterations to converge on campaign seeds 601 and 639)
 STEP_TOL = 1e-10          # converged when the step (relative to 1 + |x|) is below this ...
 FEAS_TOL = 1e-9           # ... and the constraints are violated by less than this (m/s)
 DECREASE_TOL = 1e-9       # ... or the step's predicted decrease, relative to 1 + |f| (f ~ 1: scaled), is below this
