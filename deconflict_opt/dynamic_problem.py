@@ -28,6 +28,10 @@ SPEED_TOL = 1e-9
 ENTRY_CAP_SHARE = 0.8
 """The entry window is left unsampled when a start's entry transients take at most this share of the
 time before which no pair can close to d (their bound in the NLP is that whole time)."""
+EXIT_MOVES = (("earlier", 0.8), ("earlier", 0.95), ("first", 0.95), ("closer", 0.5))
+"""How :meth:`DynamicModel.restarts` moves an answer's exits (:meth:`DynamicModel.moved_exits`)."""
+
+
 def _row_total(values, a: int, b: int) -> float:
     """A per-UAV bound summed over a row's UAVs (a zone, b < 0, does not move)."""
     return values[a] + (values[b] if b >= 0 else 0.0)
@@ -224,6 +228,17 @@ class DynamicModel:
         T2 the last exit end), or None when they do already."""
         out = self._tight(setup, x)
         return None if np.allclose(out[-3:], x[-3:], rtol=1e-9, atol=1e-12) else out
+
+    def restarts(self, setup: SolveSetup, x):
+        """Labelled starts near an answer ``x``, each in another basin of the same choice's NLP (None
+        when it would not differ from ``x``). An exit can settle where the exit window's samples bind
+        it, and the window's length, which every exit sets, sets every pair's dip bound; the entry
+        window's end decides where the evasion legs' cone takes over from its samples. From such a
+        start the solvers often reach a cheaper optimum that no guess led to: with the exits moved
+        (:data:`EXIT_MOVES`), and with the entry window longer."""
+        out = [(f"exits {toward} × {factor:g}", self.moved_exits(setup, x, toward, factor))
+               for toward, factor in EXIT_MOVES]
+        return out + [("entry window longer", self.longer_entry_window(setup, x))]
 
     def moved_exits(self, setup: SolveSetup, x, toward: str, factor: float):
         """``x`` with exits moved, the windows then just covering the transients (None when none moves):

@@ -45,10 +45,6 @@ STOP_TOL = SAME_MOTION_TOL
 EXIT_LAGS = (0.0, 2.0)
 """Exit guesses (entry transients after the evasion legs' closest approach) re-tried at the best choice
 (the first also at the next best)."""
-EXIT_MOVES = (("earlier", 0.8), ("earlier", 0.95), ("first", 0.95), ("closer", 0.5))
-"""Restarts of the best answer with its exits moved (:meth:`.DynamicModel.moved_exits`): an exit can
-settle where the exit window's samples bind it, and the window's length, which every exit sets, sets
-their dip bounds; from an earlier exit the solvers often reach a cheaper optimum that no guess led to."""
 OBJECTIVE_FLOOR = 1e-12
 """Below this the start's objective is not used to scale the NLP (the programme itself, f = 0)."""
 
@@ -514,8 +510,8 @@ class _Search:
         if key in self.seen:
             return
         self.seen.add(key)
-        mult = previous if previous is not None and "lam_g" in previous else \
-            self.warm if self.warm.get("key") == (sides, setup.key) else {}
+        source = previous if previous is not None and "lam_g" in previous else self.warm  # (a restart's own)
+        mult = source if source.get("key") == (sides, setup.key) else {}
         built = setup.nlp.lazy_build_time
         res = self.backend(setup.nlp, setup.x0, setup.p, setup.lbx, setup.ubx, 0.0, mult.get("lam_g"),
                            mult.get("lam_x"), hessian0=mult.get("hessian"))
@@ -579,8 +575,8 @@ class _DynamicSearch(_Search):
                     self.attempt(f"braking {', '.join(modes)}", theta, speed, dict(enumerate(sides)), False, laws)
             # the exit's timing has local optima (an early exit bound by the exit window's samples, a
             # late one by the evasion legs' cone): the cheapest choice again with earlier and later
-            # exits, the next cheapest with the earliest, and the best from its answer with the windows
-            # reset to the transients
+            # exits, the next cheapest with the earliest; then the best from its answer with the windows
+            # reset to the transients, and from that one's answer moved (:meth:`.DynamicModel.restarts`)
             for (_, motion, _, sides, setup), lags in zip(self.cheapest_choices(2), (EXIT_LAGS, EXIT_LAGS[:1])):
                 for lag in lags:
                     self.attempt(f"choice {sides}, exit guess × {lag:g}", motion["theta"], motion["v_e"],
@@ -588,12 +584,8 @@ class _DynamicSearch(_Search):
             for answer in self.cheapest_choices(1):
                 self.restart(answer, "windows reset to the transients", self.model.tight_windows(answer[4], answer[1]["x"]))
             for answer in self.cheapest_choices(1):
-                setup, x = answer[4], answer[1]["x"]
-                restarts = [(f"exits {toward} × {factor:g}", self.model.moved_exits(setup, x, toward, factor))
-                            for toward, factor in EXIT_MOVES]
-                restarts.append(("entry window longer", self.model.longer_entry_window(setup, x)))
-                for label, start in restarts:
-                    self.restart(answer, label, start)
+                for label, x in self.model.restarts(answer[4], answer[1]["x"]):
+                    self.restart(answer, label, x)
             best = min(self.answers, key=lambda a: a[0])
         return best
 

@@ -310,3 +310,61 @@ def test_closest_approach_search_finds_the_brute_force_minimum(row, span):
     assert found == q
     assert d == pytest.approx(fine.fun, rel=1e-10)
     assert t == pytest.approx(fine.x, abs=1e-3)
+
+
+def _answer_setup(enc):
+    """The model, the NLP setup and the solution ``x`` of an encounter's IPOPT answer."""
+    from deconflict_opt.angles import wrap_pm180_deg
+    from deconflict_opt.dynamic_problem import DynamicModel
+    from deconflict_opt.optimiser import _Problem
+
+    res = dc.solve(enc)
+    weights = dc.Weights()
+    model = DynamicModel(_Problem(enc, weights, dc.Limits()), weights)
+    theta = np.array([math.radians(wrap_pm180_deg(m.course_deg - u.course_deg))
+                      for m, u in zip(res.manoeuvres, enc.uavs)])
+    speed = np.array([m.speed for m in res.manoeuvres])
+    setup = model.setup(theta, speed, res.warm["sides"], res.warm["laws"], previous=res.warm)
+    return model, setup, res.warm["x"]
+
+
+def test_restarts_move_the_exits_and_windows_as_documented():
+    """Each restart of an answer (3 paper UAVs): the exits moved by the stated factor toward the entry
+    window's end or the first exit, the windows then covering the transients; the entry window's end
+    halfway to the first exit; none that would not move."""
+    from validation.dynamic import encounter
+
+    model, setup, x = _answer_setup(encounter(209))
+    exits = setup.nlp.structure.exits
+    e, t1 = x[exits], x[-3]
+    starts = dict(model.restarts(setup, x))
+    expected = {"exits earlier × 0.8": t1 + 0.8 * (e - t1), "exits earlier × 0.95": t1 + 0.95 * (e - t1),
+                "exits closer × 0.5": e.min() + 0.5 * (e - e.min())}
+    first = e.copy()
+    first[np.argmin(e)] = t1 + 0.95 * (e.min() - t1)
+    expected["exits first × 0.95"] = first
+    assert set(starts) == set(expected) | {"entry window longer"}
+    for label, moved in expected.items():
+        start = starts[label]
+        np.testing.assert_allclose(start[exits], moved, rtol=1e-12, err_msg=label)
+        report = setup.nlp.report.named(start, setup.p)
+        assert start[-2] == pytest.approx(moved.min(), rel=1e-12)  # X_lo: the first exit
+        assert start[-1] * model.time_scale == pytest.approx(float(np.max(report["exit_end"])), rel=1e-12)
+    longer = starts["entry window longer"]
+    latest = x[-2] if setup.nlp.structure.entry_samples else min(x[-2], model.entry_cap / model.time_scale)
+    assert longer[-3] == pytest.approx(0.5 * (t1 + latest), rel=1e-12)
+    np.testing.assert_array_equal(longer[:-3], x[:-3])
+    assert model.moved_exits(setup, x, "earlier", 1.0) is None
+
+
+@pytest.mark.parametrize("seed", [209, 601])
+def test_ipopt_and_sqp_agree_where_they_settled_apart(seed):
+    """Campaign encounters (3 UAVs) where the methods had settled 1e-3 to 5 % apart: 209, IPOPT's
+    restarts, cold, found its own optimum again; 601, the SQP crawled to its iteration limit on the
+    cheapest sides. Both now reach the same optimum."""
+    from validation.dynamic import encounter
+
+    enc = encounter(seed)
+    ipopt, sqp = (dc.solve(enc, method=m) for m in ("ipopt", "sqp"))
+    assert ipopt.status is sqp.status is dc.Status.OPTIMAL
+    assert sqp.objective == pytest.approx(ipopt.objective, rel=1e-6)
