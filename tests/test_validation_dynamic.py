@@ -7,13 +7,13 @@ from validation import column, dynamic
 
 
 def test_random_dynamic_encounters_pass_every_check():
-    """Optimal answers are flown clear and cost at least the instantaneous optimum; with 2 UAVs IPOPT
-    and SQP agree to 1e-6 (with 3, the SQP method can stall short of IPOPT's optimum: see the notes)."""
+    """Optimal answers are flown clear and cost at least the instantaneous optimum, and IPOPT and SQP
+    agree to 1e-6 (in 997 of the campaign's 1000 encounters: the other three are 3-UAV local optima)."""
     cases = dynamic.campaign(6, first_seed=100)  # every vehicle model, 2 and 3 UAVs
     assert {(c.model, c.n) for c in cases} == {(m, n) for m in dynamic.SCALES for n in (2, 3)}
     for case in cases:
         assert case.status["ipopt"] is Status.OPTIMAL
-        assert not case.problems(agreement=case.n == 2), (case.seed, case.problems())
+        assert not case.problems(), (case.seed, case.problems())
 
 
 def test_column_with_a_crossing_uav_is_resolved_and_flown_clear():
