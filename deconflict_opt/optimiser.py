@@ -497,8 +497,10 @@ class _Search:
 
         Each pair passes on the side its start is beyond, except pairs whose side the start was
         made for (``forced``: row index -> side). A choice already solved is skipped unless the
-        start is ``distinct`` (a different local optimum of the same choice). ``from_warm`` starts
-        the solver from the warm Resolution's solution instead of the start.
+        start is ``distinct`` (a different local optimum of the same choice; a start from ``previous``
+        is told apart by its solution too). ``from_warm`` starts the solver from the warm Resolution's
+        solution instead of the start; ``previous`` (warm data: key, x, p, and the multipliers
+        lam_g and lam_x if any) from its own, with its multipliers when the NLP is the same.
         """
         problem = self.problem
         sides = tuple(forced.get(q, side) for q, side in enumerate(problem.sides_at(theta, speed)))
