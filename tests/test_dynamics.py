@@ -314,24 +314,21 @@ def test_closest_approach_search_finds_the_brute_force_minimum(row, span):
 
 def _answer_setup(enc):
     """The model, the NLP setup and the solution ``x`` of an encounter's IPOPT answer."""
-    from deconflict_opt.angles import wrap_pm180_deg
     from deconflict_opt.dynamic_problem import DynamicModel
-    from deconflict_opt.optimiser import _Problem
+    from deconflict_opt.optimiser import _guess_start, _Problem
 
     res = dc.solve(enc)
     weights = dc.Weights()
-    model = DynamicModel(_Problem(enc, weights, dc.Limits()), weights)
-    theta = np.array([math.radians(wrap_pm180_deg(m.course_deg - u.course_deg))
-                      for m, u in zip(res.manoeuvres, enc.uavs)])
-    speed = np.array([m.speed for m in res.manoeuvres])
-    setup = model.setup(theta, speed, res.warm["sides"], res.warm["laws"], previous=res.warm)
-    return model, setup, res.warm["x"]
+    problem = _Problem(enc, weights, dc.Limits())
+    _, theta, speed, _, _ = _guess_start(problem, res)
+    model, warm = DynamicModel(problem, weights), res.warm
+    return model, model.setup(theta, speed, warm["sides"], warm["laws"], warm["exit_lag"], warm), warm["x"]
 
 
 def test_restarts_move_the_exits_and_windows_as_documented():
     """Each restart of an answer (3 paper UAVs): the exits moved by the stated factor toward the entry
     window's end or the first exit, the windows then covering the transients; the entry window's end
-    halfway to the first exit; none that would not move."""
+    halfway to the latest it may be; none that would not move."""
     from validation.dynamic import encounter
 
     model, setup, x = _answer_setup(encounter(209))
