@@ -28,7 +28,7 @@ SPEED_TOL = 1e-9
 ENTRY_CAP_SHARE = 0.8
 """The entry window is left unsampled when a start's entry transients take at most this share of the
 time before which no pair can close to d (their bound in the NLP is that whole time)."""
-EXIT_MOVES = (("earlier", 0.8), ("earlier", 0.95), ("first", 0.95), ("closer", 0.5))
+EXIT_MOVES = (("earlier", 0.8), ("earlier", 0.9), ("earlier", 0.95), ("first", 0.95), ("closer", 0.5))
 """How :meth:`DynamicModel.restarts` moves an answer's exits (:meth:`DynamicModel.moved_exits`)."""
 
 

@@ -45,6 +45,12 @@ STOP_TOL = SAME_MOTION_TOL
 EXIT_LAGS = (0.0, 2.0)
 """Exit guesses (entry transients after the evasion legs' closest approach) re-tried at the best choice
 (the first also at the next best)."""
+RESTART_ROUNDS = 3
+"""Rounds of restarts of the best answer (:meth:`_DynamicSearch.restart_round`): another round follows
+one that found a cheaper optimum, from that one (campaign seed 629: IPOPT's first round found 0.475980,
+its second the SQP's 0.475975)."""
+RESTART_GAIN = 1e-9
+"""Relative drop of the best objective by which a round of restarts counts as having found a cheaper one."""
 OBJECTIVE_FLOOR = 1e-12
 """Below this the start's objective is not used to scale the NLP (the programme itself, f = 0)."""
 
@@ -577,19 +583,28 @@ class _DynamicSearch(_Search):
                     self.attempt(f"braking {', '.join(modes)}", theta, speed, dict(enumerate(sides)), False, laws)
             # the exit's timing has local optima (an early exit bound by the exit window's samples, a
             # late one by the evasion legs' cone): the cheapest choice again with earlier and later
-            # exits, the next cheapest with the earliest; then the best from its answer with the windows
-            # reset to the transients, and from that one's answer moved (:meth:`.DynamicModel.restarts`)
+            # exits, the next cheapest with the earliest; then the restarts of the best (:meth:`restart_round`)
             for (_, motion, _, sides, setup), lags in zip(self.cheapest_choices(2), (EXIT_LAGS, EXIT_LAGS[:1])):
                 for lag in lags:
                     self.attempt(f"choice {sides}, exit guess × {lag:g}", motion["theta"], motion["v_e"],
                                  dict(enumerate(sides)), False, setup.laws, lag)
-            for answer in self.cheapest_choices(1):
-                self.restart(answer, "windows reset to the transients", self.model.tight_windows(answer[4], answer[1]["x"]))
-            for answer in self.cheapest_choices(1):
-                for label, x in self.model.restarts(answer[4], answer[1]["x"]):
-                    self.restart(answer, label, x)
+            for round_ in range(1, RESTART_ROUNDS + 1):
+                before = min(a[0] for a in self.answers)
+                self.restart_round("" if round_ == 1 else f" (round {round_})")
+                if min(a[0] for a in self.answers) >= before - RESTART_GAIN * abs(before):
+                    break
             best = min(self.answers, key=lambda a: a[0])
         return best
+
+    def restart_round(self, suffix: str) -> None:
+        """The best answer solved again with the windows reset to its transients, then that one's answer
+        moved (:meth:`.DynamicModel.restarts`); ``suffix`` ends their labels."""
+        for answer in self.cheapest_choices(1):
+            self.restart(answer, "windows reset to the transients" + suffix,
+                         self.model.tight_windows(answer[4], answer[1]["x"]))
+        for answer in self.cheapest_choices(1):
+            for label, x in self.model.restarts(answer[4], answer[1]["x"]):
+                self.restart(answer, label + suffix, x)
 
     def restart(self, answer, label, x) -> None:
         """An answer's choice solved again from ``x`` (its solution changed; None: skipped), with its

@@ -335,8 +335,8 @@ def test_restarts_move_the_exits_and_windows_as_documented():
     exits = setup.nlp.structure.exits
     e, t1 = x[exits], x[-3]
     starts = dict(model.restarts(setup, x))
-    expected = {"exits earlier × 0.8": t1 + 0.8 * (e - t1), "exits earlier × 0.95": t1 + 0.95 * (e - t1),
-                "exits closer × 0.5": e.min() + 0.5 * (e - e.min())}
+    expected = {f"exits earlier × {f:g}": t1 + f * (e - t1) for f in (0.8, 0.9, 0.95)}
+    expected["exits closer × 0.5"] = e.min() + 0.5 * (e - e.min())
     first = e.copy()
     first[np.argmin(e)] = t1 + 0.95 * (e.min() - t1)
     expected["exits first × 0.95"] = first
@@ -354,11 +354,13 @@ def test_restarts_move_the_exits_and_windows_as_documented():
     assert model.moved_exits(setup, x, "earlier", 1.0) is None
 
 
-@pytest.mark.parametrize("seed", [209, 601])
+@pytest.mark.parametrize("seed", [209, 601, 629, 873])
 def test_ipopt_and_sqp_agree_where_they_settled_apart(seed):
-    """Campaign encounters (3 UAVs) where the methods had settled 1e-3 to 5 % apart: 209, IPOPT's
+    """Campaign encounters (3 UAVs) where the methods had settled 1e-5 to 5 % apart: 209, IPOPT's
     restarts, cold, found its own optimum again; 601, the SQP crawled to its iteration limit on the
-    cheapest sides. Both now reach the same optimum."""
+    cheapest sides; 629, IPOPT's first round of restarts found a cheaper optimum, but only a second
+    round from it the SQP's; 873, only IPOPT's restart with the exits earlier × 0.8 found the cheapest,
+    the SQP's with × 0.9 does. Both now reach the same optimum."""
     from validation.dynamic import encounter
 
     enc = encounter(seed)
