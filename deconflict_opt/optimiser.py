@@ -528,7 +528,8 @@ class _Search:
         self.build_time += setup.nlp.lazy_build_time - built
         # bounds are exact: a solver's answer an ulp outside (IPOPT's -1e-17 for a full stop) is rounding
         x = np.clip(res.x, setup.lbx, setup.ubx)
-        ok, motion = self.read(setup, x)
+        finite = bool(np.all(np.isfinite(x)))  # (a failed back-end's x can hold inf or NaN: nothing to read)
+        ok, motion = self.read(setup, x) if finite else (False, None)
         status = res.status
         if status is Status.OPTIMAL and not ok:
             status = Status.NUMERICAL_ERROR  # the solver's word is not the evidence

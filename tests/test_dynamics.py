@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import zlib
 
@@ -352,6 +353,31 @@ def test_restarts_move_the_exits_and_windows_as_documented():
     assert longer[-3] == pytest.approx(0.5 * (t1 + latest), rel=1e-12)
     np.testing.assert_array_equal(longer[:-3], x[:-3])
     assert model.moved_exits(setup, x, "earlier", 1.0) is None
+
+
+@pytest.mark.parametrize("method", ["ipopt", "sqp"])
+def test_a_back_end_claiming_success_with_a_non_finite_answer_is_a_numerical_error(method, monkeypatch):
+    """A back-end's "optimal" with a non-finite x (an exit time run off to infinity) is not read as a
+    motion: every alternative is a numerical error, without a warning from arithmetic on inf - inf (the
+    hypothesis test below met them)."""
+    import warnings
+
+    from deconflict_opt.backends import ipopt, sqp
+    from validation.dynamic import encounter
+
+    module = ipopt if method == "ipopt" else sqp
+    real = module.solve
+
+    def nan_answer(*args, **kwargs):
+        res = real(*args, **kwargs)
+        return dataclasses.replace(res, x=np.full_like(res.x, np.inf), status=dc.Status.OPTIMAL)
+
+    monkeypatch.setattr(module, "solve", nan_answer)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        res = dc.solve(encounter(2), method=method)
+    assert res.status is not dc.Status.OPTIMAL
+    assert res.alternatives and all(a.status is dc.Status.NUMERICAL_ERROR for a in res.alternatives)
 
 
 @pytest.mark.parametrize("seed", [209, 601, 629, 873])
