@@ -624,11 +624,14 @@ class _DynamicSearch(_Search):
         return list(best.values())[:count]
 
     def rescue(self, starts) -> None:
-        """The recovery motion of the instantaneous model (no dynamic re-solve)."""
+        """The recovery search of the instantaneous model from the starts (max-min separation), and the
+        dynamic NLP from its motion when that is separated: its large turns can reach a choice that no
+        analytic start led to (closed-loop campaign seed 249, the first UAV unable to turn: every start
+        infeasible, the recovery optimal)."""
         for _, theta, speed, _, _ in starts:
             lbx, ubx, _ = self.problem.bounds_for(theta)
             self.boxes.append((np.clip(self.nlp.decision(theta, speed), lbx, ubx), lbx, ubx))
-        self.recovery = _recovery(self.problem, self.nlp, self.boxes)
+        super().rescue(starts)
 
     def prepare(self, theta, speed, sides, laws, exit_lag, previous=None) -> SolveSetup:
         return self.model.setup(theta, speed, sides, laws, exit_lag, previous)

@@ -356,6 +356,21 @@ def test_restarts_move_the_exits_and_windows_as_documented():
 
 
 @pytest.mark.parametrize("method", ["ipopt", "sqp"])
+def test_an_encounter_solved_only_from_the_recovery_motion_is_optimal(method):
+    """Closed-loop campaign seed 249 (3 fixed-wing UAVs, the first unable to turn): every analytic
+    start's NLP is infeasible and only the recovery motion's is not; the dynamic NLP solved from it is
+    optimal and flies clear (it was a numerical error, the recovery motion not re-solved)."""
+    from validation.closed_loop import case_encounter
+
+    enc = case_encounter(249)
+    res = dc.solve(enc, method=method)
+    assert res.status is dc.Status.OPTIMAL
+    assert any(a.label == "recovery" and a.status is dc.Status.OPTIMAL for a in res.alternatives)
+    check = res.verify()
+    assert check.ok and min(s.distance for s in check.separations) >= enc.d_min * (1 - 1e-4)
+
+
+@pytest.mark.parametrize("method", ["ipopt", "sqp"])
 def test_a_back_end_claiming_success_with_a_non_finite_answer_is_a_numerical_error(method, monkeypatch):
     """A back-end's "optimal" with a non-finite x (an exit time run off to infinity) is not read as a
     motion: every alternative is a numerical error, without a warning from arithmetic on inf - inf (the
