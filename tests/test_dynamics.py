@@ -383,11 +383,11 @@ def test_a_back_end_claiming_success_with_a_non_finite_answer_is_a_numerical_err
     module = ipopt if method == "ipopt" else sqp
     real = module.solve
 
-    def nan_answer(*args, **kwargs):
+    def infinite_answer(*args, **kwargs):
         res = real(*args, **kwargs)
         return dataclasses.replace(res, x=np.full_like(res.x, np.inf), status=dc.Status.OPTIMAL)
 
-    monkeypatch.setattr(module, "solve", nan_answer)
+    monkeypatch.setattr(module, "solve", infinite_answer)
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)
         res = dc.solve(encounter(2), method=method)
