@@ -332,3 +332,32 @@ def test_sqp_elastic_subproblem_of_an_infeasible_linearisation_is_solved():
         steps[name] = out[0]
         assert np.all(out[0] >= data["lo"] - 1e-9) and np.all(out[0] <= data["hi"] + 1e-9)
     np.testing.assert_allclose(steps["osqp"], steps["daqp"], atol=1e-6)
+
+
+@pytest.mark.parametrize("escapes", [0, None])
+def test_sqp_leaves_a_saddle_point_along_its_negative_curvature(escapes, monkeypatch):
+    """``min x₁² - x₂²`` on the box [-1, 1]² from (0.5, 0): the gradient never has an x₂ part, and the
+    floored Hessian stops the SQP at the saddle (0, 0), a KKT point. Its reduced Hessian's eigenvalue -2
+    (x₂) sends it on to the minimum (0, ±1), f = -1; with no escape allowed it stays at the saddle
+    (daqp: its steps are exact, where OSQP's rounding in x₂ grows along the negative curvature)."""
+    import casadi as ca
+
+    from deconflict_opt.backends import sqp
+    from deconflict_opt.formulation import CompiledNLP
+
+    class Saddle(CompiledNLP):
+        def __init__(self):
+            x, p = ca.SX.sym("x", 2), ca.SX.sym("p", 1)
+            self._compile(x, p, x[0] ** 2 - x[1] ** 2, p[0], ca.vertcat(x[0] + x[1] - 10.0))
+
+    if escapes is not None:
+        monkeypatch.setattr(sqp, "MAX_ESCAPES", escapes)
+    res = sqp.solve(Saddle(), np.array([0.5, 0.0]), np.array([1.0]), -np.ones(2), np.ones(2), np.zeros(1),
+                    qp_solver="daqp")
+    assert res.status is Status.OPTIMAL
+    if escapes == 0:
+        assert res.objective == pytest.approx(0.0, abs=1e-12)
+        np.testing.assert_allclose(res.x, 0.0, atol=1e-9)
+    else:
+        assert res.objective == pytest.approx(-1.0, abs=1e-12)
+        assert res.x[0] == pytest.approx(0.0, abs=1e-9) and abs(res.x[1]) == 1.0

@@ -15,6 +15,12 @@ a small step is taken at once and its merit checked by the next evaluation, whic
 An active-set back-end starts each subproblem from the last one's multipliers (:data:`DUAL_START`),
 and a warm start's multipliers start the first.
 
+A KKT point where the exact Lagrangian's Hessian, reduced to the active constraints' tangent space,
+has a negative eigenvalue is a saddle, not a minimum, and the floored ``H`` cannot see it (the dynamic
+NLP has valleys of them: a turn onset and the entry window's end moving together, the course change
+growing with them). From there the iteration goes on from a step along that curvature
+(:meth:`_Solve.negative_curvature`); the cheapest converged point is the answer.
+
 A solve not converged after :data:`AUGMENT_AFTER` iterations is usually crawling along curved
 constraints: the floor has discarded the curvature the multipliers put into ``H``. From then on ``H``
 is made positive definite by adding curvature along the active constraints' normals instead
@@ -30,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import sparse
+from scipy.linalg import null_space
 
 from ..errors import DeconflictError
 from ..formulation import InstantaneousNLP
@@ -55,6 +62,9 @@ AUGMENT_AFTER = 30        # iterations with the floored Hessian before it is aug
 AUGMENT_FACTORS = (1.0, 10.0, 100.0, 1e3)
 """Multiples of the Hessian's most negative eigenvalue tried as the weight of the active normals
 (:func:`_augmented`)."""
+NEGATIVE_CURVATURE = 1e-6  # a reduced Hessian's eigenvalue below minus this makes a KKT point a saddle ...
+ESCAPE_STEP = 0.1         # ... left by a step of this length (scaled variables ~ 1) along its eigenvector ...
+MAX_ESCAPES = 5           # ... at most this many times per solve (campaign seed 201: up to three in a solve)
 PENALTY_MARGIN = 1.5      # the merit's penalty over the largest multiplier, at least ...
 PENALTY_SPAN = 10.0       # ... and at most this times that after a step that was not elastic
 ACTIVE_LAM = 1e-9         # a constraint whose QP multiplier exceeds this (relative to 1 + the largest) is active
@@ -220,6 +230,7 @@ class _Solve:
         self.m = nlp.n_constraints
         self.chord = hessian0 is not None and np.shape(hessian0) == (lbx.size, lbx.size)
         self.hess = np.asarray(hessian0, dtype=float) if self.chord else None
+        self.exact = None  # the last exact Hessian of the Lagrangian (symmetric), for the saddle test
         self.penalty = 1.0
         self.dual = None  # the last subproblem's multipliers (bounds, then constraints): its active set
         self.augment = False
@@ -235,6 +246,7 @@ class _Solve:
             if not math.isfinite(h.sum() + jac.sum()):
                 return None
             h = h.reshape(x.size, x.size)
+            self.exact = 0.5 * (h + h.T)
             self.hess = (_augmented(h, self.normals(x, jac.reshape(self.m, x.size), lam)) if self.augment
                          else _positive_definite(h))
         if not math.isfinite(f.sum() + grad.sum() + g.sum() + jac.sum()):  # (a sum is finite only if every term is)
@@ -251,6 +263,25 @@ class _Solve:
         rows = rows[norms > 0.0] / norms[norms > 0.0, None]
         on_bound = (x <= self.lbx) | (x >= self.ubx)
         return np.vstack([rows, np.eye(x.size)[on_bound]])
+
+    def negative_curvature(self, point: _Point, lam) -> np.ndarray | None:
+        """A step from a KKT point along the most negative curvature of the exact Lagrangian's Hessian
+        on the tangent space of the active constraints (positive multiplier or at their bound, and the
+        bounds x is on), downhill; None when there is none (a minimum) or no exact Hessian yet."""
+        if self.exact is None:
+            return None
+        lam = np.asarray(lam, dtype=float)
+        active = (lam > ACTIVE_LAM * (1.0 + float(np.max(lam, initial=0.0)))) | (point.g >= self.ubg - FEAS_TOL)
+        on_bound = (point.x <= self.lbx) | (point.x >= self.ubx)
+        normals = np.vstack([point.jac[active], np.eye(point.x.size)[on_bound]])
+        tangent = null_space(normals) if normals.size else np.eye(point.x.size)
+        if not tangent.size:
+            return None
+        w, v = np.linalg.eigh(tangent.T @ self.exact @ tangent)
+        if w[0] >= -NEGATIVE_CURVATURE:
+            return None
+        direction = tangent @ v[:, 0]
+        return ESCAPE_STEP * (-direction if float(point.grad @ direction) > 0.0 else direction)
 
     def update_penalty(self, lam, elastic: bool) -> None:
         """The l1 merit's penalty: at least ``PENALTY_MARGIN`` × the largest multiplier (the exact-penalty
@@ -358,7 +389,8 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
     lam = np.zeros(run.m) if lam_g0 is None else np.maximum(np.asarray(lam_g0, dtype=float), 0.0)
     if lam_g0 is not None:  # the previous solution's active set starts the first subproblem
         run.dual = np.concatenate([np.zeros(x.size) if lam_x0 is None else np.asarray(lam_x0, dtype=float), lam])
-    elastic_run, point, unchecked, last_size = 0, None, None, np.inf
+    elastic_run, point, unchecked, last_size, escapes = 0, None, None, np.inf, 0
+    saddle = None  # (x, f, g, multipliers, QP multipliers, H) of the last KKT point left along negative curvature
     status, reason, it = Status.ITERATION_LIMIT, f"no convergence in {MAX_ITER} iterations", MAX_ITER
     for k in range(MAX_ITER):
         if k == AUGMENT_AFTER:
@@ -393,8 +425,14 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
         flat = abs(float(point.grad @ d)) <= DECREASE_TOL * (1.0 + abs(point.f))  # nothing left to gain
         if (size <= STEP_TOL or flat) and violation <= FEAS_TOL:
             lam = lam_qp  # (a zero step is a KKT point whatever the Hessian: a chord step may decide it)
-            status, reason, it = Status.OPTIMAL, "converged", k
-            break
+            escape = run.negative_curvature(point, lam) if escapes < MAX_ESCAPES else None
+            if escape is None or (saddle is not None and point.f >= saddle[1]):
+                status, reason, it = Status.OPTIMAL, "converged", k
+                break
+            escapes += 1
+            saddle = (x, point.f, point.g, lam, run.dual, run.hess)
+            x, run.chord, point = np.clip(x + escape, lbx, ubx), False, None
+            continue
         run.update_penalty(lam_qp, elastic)
         step = _Step(point, d, lam_qp, elastic, run.merit_of(point), float(point.grad @ d) - run.penalty * point.violation)
         # the next iteration keeps the Hessian while the steps are small (and, augmented, contracting: the
@@ -414,6 +452,9 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
     else:
         f, g = (a.ravel() for a in nlp.values(x, p))
         f = float(f[0])
+    if saddle is not None and (status is not Status.OPTIMAL or f >= saddle[1]):  # the escape did not pay
+        x, f, g, lam, run.dual, run.hess = saddle
+        status, reason = Status.OPTIMAL, "converged"
     if status is Status.OPTIMAL and float(np.max(g - ubg, initial=0.0)) > FEAS_TOL:
         status, reason = Status.INFEASIBLE, "converged to a point violating the separation constraints"
     return BackendResult(x, nlp.unscaled(f, x, p), status, reason, it, time.perf_counter() - start,
