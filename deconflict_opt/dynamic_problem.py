@@ -4,7 +4,8 @@ The optimiser's enumeration (:mod:`.optimiser`) is shared with the instantaneous
 instantaneous motion (a course change and a speed per UAV, from the analytic method), which fixes the
 discrete choices here — each pair's passing side, each UAV's turn direction and course window, its
 speed law (braking mode) — and seeds the continuous variables (onsets at 0, the exit after the evasion
-legs' closest approaches).
+legs' closest approaches). A start's θ = 0 chooses the right turn; the restarts of the best answer try
+every UAV that barely turns the other way too (:meth:`DynamicModel.other_ways`).
 """
 
 from __future__ import annotations
@@ -28,8 +29,13 @@ SPEED_TOL = 1e-9
 ENTRY_CAP_SHARE = 0.8
 """The entry window is left unsampled when a start's entry transients take at most this share of the
 time before which no pair can close to d (their bound in the NLP is that whole time)."""
-EXIT_MOVES = (("earlier", 0.8), ("earlier", 0.9), ("earlier", 0.95), ("first", 0.95), ("closer", 0.5))
+EXIT_MOVES = (("earlier", 0.8), ("earlier", 0.9), ("earlier", 0.95), ("later", 1.05), ("first", 0.95), ("closer", 0.5))
 """How :meth:`DynamicModel.restarts` moves an answer's exits (:meth:`DynamicModel.moved_exits`)."""
+BARELY_TURNS = 1e-3
+"""Course change (rad) below which a UAV of an answer is tried turning the other way too
+(:meth:`DynamicModel.other_ways`) ..."""
+OTHER_WAY_ONSETS = (0.0, 0.5)
+"""... with its turn onset moved these shares of the way to the first exit."""
 
 
 def _row_total(values, a: int, b: int) -> float:
@@ -229,20 +235,47 @@ class DynamicModel:
         out = self._tight(setup, x)
         return None if np.allclose(out[-3:], x[-3:], rtol=1e-9, atol=1e-12) else out
 
-    def restarts(self, setup: SolveSetup, x):
-        """Labelled starts near an answer ``x``, each in another basin of the same choice's NLP (None
-        when it would not differ from ``x``). An exit can settle where the exit window's samples bind
-        it, and the window's length, which every exit sets, sets every pair's dip bound; the entry
-        window's end decides where the evasion legs' cone takes over from its samples. From such a
-        start the solvers often reach a cheaper optimum that no guess led to: with the exits moved
-        (:data:`EXIT_MOVES`), and with the entry window longer."""
-        out = [(f"exits {toward} × {factor:g}", self.moved_exits(setup, x, toward, factor))
+    def restarts(self, setup: SolveSetup, motion: dict) -> list:
+        """Labelled starts ``(label, x, theta)`` near an answer (its ``motion``), each in another basin:
+        ``x`` the solver's start (None when it would not differ from the answer's), ``theta`` the course
+        changes that choose the course windows (None: the answer's). An exit can settle where the exit
+        window's samples bind it, and the window's length, which every exit sets, sets every pair's dip
+        bound; the entry window's end decides where the evasion legs' cone takes over from its samples.
+        From such a start the solvers often reach a cheaper optimum that no guess led to: with the exits
+        moved (:data:`EXIT_MOVES`), with the entry window longer, and with a UAV that barely turns
+        turning the other way (:meth:`other_ways`)."""
+        x = motion["x"]
+        out = [(f"exits {toward} × {factor:g}", self.moved_exits(setup, x, toward, factor), None)
                for toward, factor in EXIT_MOVES]
-        return out + [("entry window longer", self.longer_entry_window(setup, x))]
+        return out + [("entry window longer", self.longer_entry_window(setup, x), None)] + self.other_ways(setup, motion)
+
+    def other_ways(self, setup: SolveSetup, motion: dict) -> list:
+        """``(label, x, theta)`` of each UAV that turns by less than :data:`BARELY_TURNS` where its course
+        window holds both directions: turning the other way, a choice of another NLP (its window's other
+        side; θ = 0 is on both, and a start's θ = 0 chose the right), from θ = 0 with its turn onset as it
+        was and moved toward the first exit (:data:`OTHER_WAY_ONSETS`). An answer's UAV at θ ≈ 0 is often
+        held at its window's bound: turning the other way was 2–22 % cheaper in four campaign encounters
+        of 136. At θ = 0 the onset moves nothing but the entry window's end, so that a solve from an
+        onset at 0 can stay at θ = 0 where a later turn pays (seed 201: a turn by 0.008° at 45 s)."""
+        x, theta = motion["x"], motion["theta"]
+        out = []
+        for k, (i, name) in enumerate(setup.nlp.structure.variables):
+            lo, hi, _ = self.problem.window(i, theta[i]) if name == "t_turn" else (0.0, 0.0, 0)
+            if abs(theta[i]) >= BARELY_TURNS or not lo < 0.0 < hi:
+                continue
+            other = theta.copy()
+            other[i] = -1e-300 if theta[i] >= 0.0 else 0.0  # the sign picks the window (DynamicModel.setup)
+            for share in OTHER_WAY_ONSETS:
+                start = x.copy()
+                start[k - 1] = 0.0  # (the course change precedes its onset among the variables)
+                start[k] = x[k] + share * (x[-2] - x[k])
+                label = f"{self.problem.names[i]} turns the other way" + (f", onset {share:g} of the way to the first exit" if share else "")
+                out.append((label, self._tight(setup, start), other))
+        return out
 
     def moved_exits(self, setup: SolveSetup, x, toward: str, factor: float):
         """``x`` with exits moved, the windows then just covering the transients (None when none moves):
-        each exit's time after the entry window's end scaled by ``factor`` (``toward="earlier"``), only
+        each exit's time after the entry window's end scaled by ``factor`` (``toward="earlier"`` or ``"later"``), only
         the first exit's (``"first"``), or each one's time after the first exit (``"closer"``)."""
         exits = np.asarray(setup.nlp.structure.exits)
         anchor = float(np.min(x[exits])) if toward == "closer" else x[-3]

@@ -604,15 +604,18 @@ class _DynamicSearch(_Search):
             self.restart(answer, "windows reset to the transients" + suffix,
                          self.model.tight_windows(answer[4], answer[1]["x"]))
         for answer in self.cheapest_choices(1):
-            for label, x in self.model.restarts(answer[4], answer[1]["x"]):
-                self.restart(answer, label + suffix, x)
+            for label, x, theta in self.model.restarts(answer[4], answer[1]):
+                self.restart(answer, label + suffix, x, theta)
 
-    def restart(self, answer, label, x) -> None:
+    def restart(self, answer, label, x, theta=None) -> None:
         """An answer's choice solved again from ``x`` (its solution changed; None: skipped), with its
-        multipliers: IPOPT, started cold, re-centres in its barrier and finds the same optimum again."""
+        multipliers: IPOPT, started cold, re-centres in its barrier and finds the same optimum again.
+        ``theta`` (default the answer's) chooses the course windows; another window's NLP starts
+        without the multipliers (:meth:`attempt`)."""
         if x is not None:
             _, motion, res, sides, setup = answer
-            self.attempt(f"choice {sides}, {label}", motion["theta"], motion["v_e"], dict(enumerate(sides)), True,
+            theta = motion["theta"] if theta is None else theta
+            self.attempt(f"choice {sides}, {label}", theta, motion["v_e"], dict(enumerate(sides)), True,
                          setup.laws, setup.key[-1], previous={"key": (sides, setup.key), "x": x, "p": setup.p,
                                                               "lam_g": res.lam_g, "lam_x": res.lam_x})
 

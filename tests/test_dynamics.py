@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 import deconflict_opt as dc
 from deconflict_opt.cli import EXAMPLES
 from deconflict_opt.dynamic_formulation import dip_margin
+from deconflict_opt.dynamic_problem import BARELY_TURNS, OTHER_WAY_ONSETS
 from deconflict_opt.dynamics import SPEED_LAWS, Motion, MotionKind
 from deconflict_opt.errors import InvalidInputError
 from deconflict_opt.resolution import Manoeuvre
@@ -335,8 +336,11 @@ def test_restarts_move_the_exits_and_windows_as_documented():
     model, setup, x = _answer_setup(encounter(209))
     exits = setup.nlp.structure.exits
     e, t1 = x[exits], x[-3]
-    starts = dict(model.restarts(setup, x))
-    expected = {f"exits earlier × {f:g}": t1 + f * (e - t1) for f in (0.8, 0.9, 0.95)}
+    _, motion = model.motion(setup, x)
+    assert np.all(np.abs(motion["theta"]) >= BARELY_TURNS)  # (no UAV to turn the other way)
+    starts = {label: start for label, start, theta in model.restarts(setup, motion)}
+    expected = {f"exits {toward} × {f:g}": t1 + f * (e - t1)
+                for toward, f in (("earlier", 0.8), ("earlier", 0.9), ("earlier", 0.95), ("later", 1.05))}
     expected["exits closer × 0.5"] = e.min() + 0.5 * (e - e.min())
     first = e.copy()
     first[np.argmin(e)] = t1 + 0.95 * (e.min() - t1)
@@ -353,6 +357,50 @@ def test_restarts_move_the_exits_and_windows_as_documented():
     assert longer[-3] == pytest.approx(0.5 * (t1 + latest), rel=1e-12)
     np.testing.assert_array_equal(longer[:-3], x[:-3])
     assert model.moved_exits(setup, x, "earlier", 1.0) is None
+
+
+def test_a_uav_that_barely_turns_is_tried_turning_the_other_way():
+    """Campaign seed 201's IPOPT answer: U1 turns right by 0.008°, less than BARELY_TURNS, in a course
+    window that holds both ways. Its other-way starts: U1's window the left one (the others' as they
+    were), U1's course change 0, its onset as it was and moved the stated share of the way to the first
+    exit, every other variable as it was but the windows, which cover the transients."""
+    from validation.dynamic import encounter
+
+    model, setup, x = _answer_setup(encounter(201))
+    _, motion = model.motion(setup, x)
+    theta = motion["theta"]
+    assert np.nonzero(np.abs(theta) < BARELY_TURNS)[0].tolist() == [1] and theta[1] > 0.0
+    turn = setup.nlp.structure.variables.index((1, "t_turn"))
+    ways = model.other_ways(setup, motion)
+    assert [label for label, _, _ in ways] == ["U1 turns the other way",
+                                                "U1 turns the other way, onset 0.5 of the way to the first exit"]
+    for (_, start, other), share in zip(ways, OTHER_WAY_ONSETS):
+        assert other[1] < 0.0 and np.array_equal(other[[0, 2]], theta[[0, 2]])
+        assert start[turn - 1] == 0.0 and start[turn] == pytest.approx(x[turn] + share * (x[-2] - x[turn]))
+        kept = np.ones(x.size, dtype=bool)
+        kept[[turn - 1, turn, -3, -2, -1]] = False
+        np.testing.assert_array_equal(start[kept], x[kept])
+        report = setup.nlp.report.named(start, setup.p)
+        assert start[-3] * model.time_scale == pytest.approx(float(np.max(report["entry_end"])), rel=1e-12)
+        assert start[-2] == min(start[setup.nlp.structure.exits])
+        other_setup = model.setup(other, motion["v_e"], (1,) * len(setup.nlp.structure.rows), setup.laws)
+        assert other_setup.lbx[turn - 1] < 0.0 == other_setup.ubx[turn - 1]
+
+
+@pytest.mark.parametrize("method", ["ipopt", "sqp"])
+def test_turning_the_other_way_finds_the_cheaper_choice(method):
+    """Campaign seed 745 (3 multirotors): every start left U2 at θ = 0, the bound of its right-turn
+    window (0.0129274). Turned the other way, by -2.6°, it is 22 % cheaper (0.0101378), for both
+    methods (the SQP's with the exits later × 1.05), and flies clear."""
+    from validation.dynamic import encounter
+
+    enc = encounter(745)
+    res = dc.solve(enc, method=method)
+    assert res.status is dc.Status.OPTIMAL
+    assert res.objective == pytest.approx(0.010137835153, rel=1e-6)
+    assert res.manoeuvres[2].course_change_deg == pytest.approx(-2.6464, abs=1e-3)
+    check = res.verify()
+    assert check.ok and min(s.distance for s in check.separations) >= enc.d_min * (1 - 1e-4)
 
 
 @pytest.mark.parametrize("method", ["ipopt", "sqp"])
@@ -395,13 +443,14 @@ def test_a_back_end_claiming_success_with_a_non_finite_answer_is_a_numerical_err
     assert res.alternatives and all(a.status is dc.Status.NUMERICAL_ERROR for a in res.alternatives)
 
 
-@pytest.mark.parametrize("seed", [209, 601, 629, 873])
+@pytest.mark.parametrize("seed", [201, 209, 601, 629, 873])
 def test_ipopt_and_sqp_agree_where_they_settled_apart(seed):
-    """Campaign encounters (3 UAVs) where the methods had settled 1e-5 to 5 % apart: 209, IPOPT's
+    """Campaign encounters (3 UAVs) where the methods had settled 4e-6 to 5 % apart: 209, IPOPT's
     restarts, cold, found its own optimum again; 601, the SQP crawled to its iteration limit on the
     cheapest sides; 629, IPOPT's first round of restarts found a cheaper optimum, but only a second
     round from it the SQP's; 873, only IPOPT's restart with the exits earlier × 0.8 found the cheapest,
-    the SQP's with × 0.9 does. Both now reach the same optimum."""
+    the SQP's with × 0.9 does; 201, U1 barely turns, and only IPOPT followed the valley of its onset to a
+    later turn the other way (the SQP stopped on its saddle points). Both now reach the same optimum."""
     from validation.dynamic import encounter
 
     enc = encounter(seed)
