@@ -247,21 +247,25 @@ class DynamicModel:
         x = motion["x"]
         out = [(f"exits {toward} × {factor:g}", self.moved_exits(setup, x, toward, factor), None)
                for toward, factor in EXIT_MOVES]
-        return out + [("entry window longer", self.longer_entry_window(setup, x), None)] + self.other_ways(setup, motion)
+        out.append(("entry window longer", self.longer_entry_window(setup, x), None))
+        return out + self.other_ways(setup, motion)
 
     def other_ways(self, setup: SolveSetup, motion: dict) -> list:
         """``(label, x, theta)`` of each UAV that turns by less than :data:`BARELY_TURNS` where its course
         window holds both directions: turning the other way, a choice of another NLP (its window's other
         side; θ = 0 is on both, and a start's θ = 0 chose the right), from θ = 0 with its turn onset as it
         was and moved toward the first exit (:data:`OTHER_WAY_ONSETS`). An answer's UAV at θ ≈ 0 is often
-        held at its window's bound: turning the other way was 2–22 % cheaper in four campaign encounters
-        of 136. At θ = 0 the onset moves nothing but the entry window's end, so that a solve from an
-        onset at 0 can stay at θ = 0 where a later turn pays (seed 201: a turn by 0.008° at 45 s)."""
+        held at its window's bound: turning it the other way made 32 of the dynamic campaign's 500 3-UAV
+        encounters 7e-5 to 22 % cheaper. At θ = 0 the onset moves nothing but the entry window's end, so
+        that a solve from an onset at 0 can stay at θ = 0 where a later turn pays (seed 201: a turn by
+        0.008° at 45 s)."""
         x, theta = motion["x"], motion["theta"]
         out = []
         for k, (i, name) in enumerate(setup.nlp.structure.variables):
-            lo, hi, _ = self.problem.window(i, theta[i]) if name == "t_turn" else (0.0, 0.0, 0)
-            if abs(theta[i]) >= BARELY_TURNS or not lo < 0.0 < hi:
+            if name != "t_turn" or abs(theta[i]) >= BARELY_TURNS:
+                continue
+            lo, hi, _ = self.problem.window(i, theta[i])
+            if not lo < 0.0 < hi:
                 continue
             other = theta.copy()
             other[i] = -1e-300 if theta[i] >= 0.0 else 0.0  # the sign picks the window (DynamicModel.setup)
@@ -269,8 +273,8 @@ class DynamicModel:
                 start = x.copy()
                 start[k - 1] = 0.0  # (the course change precedes its onset among the variables)
                 start[k] = x[k] + share * (x[-2] - x[k])
-                label = f"{self.problem.names[i]} turns the other way" + (f", onset {share:g} of the way to the first exit" if share else "")
-                out.append((label, self._tight(setup, start), other))
+                later = f", onset {share:g} of the way to the first exit" if share else ""
+                out.append((f"{self.problem.names[i]} turns the other way{later}", self._tight(setup, start), other))
         return out
 
     def moved_exits(self, setup: SolveSetup, x, toward: str, factor: float):
