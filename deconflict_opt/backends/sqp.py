@@ -255,13 +255,17 @@ class _Solve:
         return _Point(x, float(f.ravel()[0]), grad.ravel(), g, jac.reshape(self.m, x.size),
                       _violation(g, self.ubg), float((g - self.ubg).max(initial=0.0)))
 
+    def active(self, x, lam) -> tuple[np.ndarray, np.ndarray]:
+        """Masks of the constraints with a positive multiplier and of the bounds x is on."""
+        lam = np.asarray(lam, dtype=float)
+        return lam > ACTIVE_LAM * (1.0 + float(np.max(lam, initial=0.0))), (x <= self.lbx) | (x >= self.ubx)
+
     def normals(self, x, jac, lam) -> np.ndarray:
         """Unit normals (rows) of the constraints with a positive multiplier and of the bounds x is on."""
-        lam = np.asarray(lam, dtype=float)
-        rows = jac[lam > ACTIVE_LAM * (1.0 + float(np.max(lam, initial=0.0)))]
+        held, on_bound = self.active(x, lam)
+        rows = jac[held]
         norms = np.linalg.norm(rows, axis=1)
         rows = rows[norms > 0.0] / norms[norms > 0.0, None]
-        on_bound = (x <= self.lbx) | (x >= self.ubx)
         return np.vstack([rows, np.eye(x.size)[on_bound]])
 
     def negative_curvature(self, point: _Point, lam) -> np.ndarray | None:
@@ -270,10 +274,9 @@ class _Solve:
         bounds x is on), downhill; None when there is none (a minimum) or no exact Hessian yet."""
         if self.exact is None:
             return None
-        lam = np.asarray(lam, dtype=float)
-        active = (lam > ACTIVE_LAM * (1.0 + float(np.max(lam, initial=0.0)))) | (point.g >= self.ubg - FEAS_TOL)
-        on_bound = (point.x <= self.lbx) | (point.x >= self.ubx)
-        normals = np.vstack([point.jac[active], np.eye(point.x.size)[on_bound]])
+        held, on_bound = self.active(point.x, lam)
+        held |= point.g >= self.ubg - FEAS_TOL
+        normals = np.vstack([point.jac[held], np.eye(point.x.size)[on_bound]])
         tangent = null_space(normals) if normals.size else np.eye(point.x.size)
         if not tangent.size:
             return None
