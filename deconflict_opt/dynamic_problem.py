@@ -10,8 +10,10 @@ every UAV that barely turns the other way too (:meth:`DynamicModel.other_ways`).
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -54,6 +56,18 @@ def _lowest_minima(values, count: int = 2):
     mask = np.zeros(flat.shape, dtype=bool)
     mask[rows, lowest] = np.isfinite(flat[rows, lowest])
     return mask.reshape(values.shape)
+
+
+@dataclass(frozen=True)
+class ChoiceStart:
+    """A start of one discrete choice: course changes (their signs and sizes choose each turning UAV's
+    course window and direction), speeds, each row's passing side and each UAV's speed law."""
+
+    label: str
+    theta: np.ndarray
+    speed: np.ndarray
+    sides: tuple[int, ...]
+    laws: tuple[str, ...]
 
 
 LAW_NAMES = {"hold": "none", "active": "active", "passive": "passive", "ramp_down": "decel", "ramp_up": "accel"}
@@ -130,6 +144,108 @@ class DynamicModel:
         if speed > u.speed * (1.0 + SPEED_TOL):
             return "ramp_up"
         return "active" if u.vehicle.braking is not None else "ramp_down"
+
+    def speed_laws(self, i: int) -> tuple[str, ...]:
+        """Every speed law UAV i may use. "hold" only when it has no other: the evasion speed of each
+        other law may equal the programme speed, where its motion is the held one, so holding is a
+        special case of each (and its optimum never below theirs)."""
+        u, problem = self.problem.encounter.uavs[i], self.problem
+        if not u.can_change_speed:
+            return ("hold",)
+        v0, lo, hi = problem.speed0[i], problem.speed_lo[i], problem.speed_hi[i]
+        down = (("active", "passive") if u.vehicle.braking is not None else ("ramp_down",)) if lo < v0 else ()
+        laws = down + (("ramp_up",) if hi > v0 else ())
+        return laws or ("hold",)
+
+    def course_intervals(self, i: int) -> tuple[tuple[float, float], ...]:
+        """UAV i's course-change intervals (rad), one per discrete choice of course window and turn
+        direction: each allowed window split at θ = 0 (on both sides of a window that holds it)."""
+        if not self.problem.structure.turn[i]:
+            return ()
+        out = []
+        for lo, hi in self.problem.windows[i]:
+            out += [(lo, min(hi, 0.0))] if lo < 0.0 else []
+            out += [(max(lo, 0.0), hi)] if hi >= 0.0 else []
+        return tuple(out)
+
+    def neighbours(self, setup: SolveSetup, motion: dict, sides: tuple[int, ...]) -> list[ChoiceStart]:
+        """Starts of the discrete choices one change away from an answer's (its ``setup``, ``motion``
+        and passing ``sides``): another speed law of one UAV, another course interval (direction or
+        window) of one UAV, the other side of one row; each from the answer's motion made to fit."""
+        theta, speed, laws = motion["theta"], motion["v_e"], tuple(setup.laws)
+        names = self.problem.names
+        out = []
+        for i in range(self.n):
+            for law in self.speed_laws(i):
+                if law != laws[i]:
+                    new = laws[:i] + (law,) + laws[i + 1:]
+                    out.append(ChoiceStart(f"{names[i]} speed law {law}", theta, self.fitted_speed(i, law, speed),
+                                           sides, new))
+            here = self.interval_of(i, theta[i])
+            for interval in self.course_intervals(i):
+                if interval != here:
+                    for label, value in self.interval_starts(interval, theta[i]):
+                        changed = theta.copy()
+                        changed[i] = value
+                        out.append(ChoiceStart(f"{names[i]} course {label}", changed, speed, sides, laws))
+        for q in range(len(sides)):
+            flipped = sides[:q] + (3 - sides[q],) + sides[q + 1:]
+            out.append(ChoiceStart(f"{self.problem.row_names[q]} side {flipped[q]}", theta, speed, flipped, laws))
+        return out
+
+    def every_choice(self, motion: dict) -> list[ChoiceStart]:
+        """A start of every combination of passing sides, course intervals and speed laws, from an answer's
+        ``motion`` made to fit each (:meth:`neighbours`' moves, all at once)."""
+        theta, speed = motion["theta"], motion["v_e"]
+        per_uav_theta = [[theta[i]] if not self.course_intervals(i) else
+                         [self.interval_starts(c, theta[i])[0][1] for c in self.course_intervals(i)]
+                         for i in range(self.n)]
+        per_uav_law = [self.speed_laws(i) for i in range(self.n)]
+        rows = len(self.problem.structure.rows)
+        out = []
+        for thetas in itertools.product(*per_uav_theta):
+            for laws in itertools.product(*per_uav_law):
+                v = speed.copy()
+                for i, law in enumerate(laws):
+                    v = self.fitted_speed(i, law, v)
+                for sides in itertools.product((1, 2), repeat=rows):
+                    out.append(ChoiceStart(f"every choice: sides {sides}, laws {laws}", np.array(thetas), v,
+                                           sides, laws))
+        return out
+
+    def interval_of(self, i: int, theta: float) -> tuple[float, float] | None:
+        """The course interval (:meth:`course_intervals`) a start's θ chooses (None for a UAV that holds)."""
+        if not self.problem.structure.turn[i]:
+            return None
+        lo, hi, _ = self.problem.window(i, theta)
+        return (max(lo, 0.0), hi) if theta >= 0.0 else (lo, min(hi, 0.0))
+
+    @staticmethod
+    def interval_starts(interval: tuple[float, float], theta: float) -> list[tuple[str, float]]:
+        """``(label, θ)`` starts in a course interval for a UAV now at ``θ``: the interval's point nearest
+        no turn (-1e-300 for "left, barely": its sign picks the direction) and the mirrored turn when it
+        falls inside and differs."""
+        lo, hi = interval
+        left = hi <= 0.0 and lo < 0.0
+        nearest = (hi if hi < 0.0 else -1e-300) if left else lo
+        out = [(f"{'left' if left else 'right'} from {math.degrees(nearest):.3g}°", nearest)]
+        mirrored = -theta
+        if lo <= mirrored <= hi and abs(mirrored - nearest) > BARELY_TURNS:
+            out.append((f"{'left' if left else 'right'}, mirrored {math.degrees(mirrored):.3g}°", mirrored))
+        return out
+
+    def fitted_speed(self, i: int, law: str, speed) -> np.ndarray:
+        """``speed`` with UAV i's evasion speed moved into the range of a speed law (the bounds of
+        :meth:`setup` clip it too; here the law itself is told apart: the held speed is on every range)."""
+        v0 = self.problem.speed0[i]
+        out = np.array(speed, dtype=float)
+        if law == "ramp_up":
+            out[i] = max(out[i], v0)
+        elif law == "passive":
+            out[i] = min(max(out[i], PASSIVE_FLOOR * v0), v0)
+        elif law != "hold":
+            out[i] = min(out[i], v0)
+        return out
 
     def kinds(self, laws) -> tuple:
         """Each UAV's motion kind for its speed law (None for a UAV that holds its programme)."""

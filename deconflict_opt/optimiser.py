@@ -49,8 +49,15 @@ RESTART_ROUNDS = 3
 """Rounds of restarts of the best answer (:meth:`_DynamicSearch.restart_round`): another round follows
 one that found a cheaper optimum, from that one (campaign seed 629: IPOPT's first round found 0.475980,
 its second the SQP's 0.475975)."""
+RESTART_SPAN = 0.05
+"""A round of restarts moves the best answer of every discrete choice whose best is within this share of
+the cheapest's (a choice has local optima: Figure 9's active-active braking, 0.2 % dearer than the
+passive-active at its first optimum, holds the cheapest)."""
 RESTART_GAIN = 1e-9
 """Relative drop of the best objective by which a round of restarts counts as having found a cheaper one."""
+NEIGHBOUR_ROUNDS = 4
+"""Rounds of the search over the discrete choices next to the best answer's (:meth:`_DynamicSearch.neighbour_round`):
+another round follows one that found a cheaper optimum, from that one."""
 OBJECTIVE_FLOOR = 1e-12
 """Below this the start's objective is not used to scale the NLP (the programme itself, f = 0)."""
 
@@ -589,21 +596,44 @@ class _DynamicSearch(_Search):
                 for lag in lags:
                     self.attempt(f"choice {sides}, exit guess × {lag:g}", motion["theta"], motion["v_e"],
                                  dict(enumerate(sides)), False, setup.laws, lag)
-            for round_ in range(1, RESTART_ROUNDS + 1):
-                before = min(a[0] for a in self.answers)
-                self.restart_round("" if round_ == 1 else f" (round {round_})")
-                if min(a[0] for a in self.answers) >= before - RESTART_GAIN * abs(before):
+            self.restart_rounds()
+            for round_ in range(1, NEIGHBOUR_ROUNDS + 1):
+                if not self.cheaper(self.neighbour_round, round_):
                     break
+                self.restart_rounds()
             best = min(self.answers, key=lambda a: a[0])
         return best
 
+    def cheaper(self, search, *args) -> bool:
+        """Whether ``search(*args)`` found an optimum cheaper (by :data:`RESTART_GAIN`) than the best before it."""
+        before = min(a[0] for a in self.answers)
+        search(*args)
+        return min(a[0] for a in self.answers) < before - RESTART_GAIN * abs(before)
+
+    def restart_rounds(self) -> None:
+        """Rounds of restarts of the best answer while a round finds a cheaper optimum."""
+        for round_ in range(1, RESTART_ROUNDS + 1):
+            if not self.cheaper(self.restart_round, "" if round_ == 1 else f" (round {round_})"):
+                break
+
+    def neighbour_round(self, round_: int) -> None:
+        """Every discrete choice one change away from the best answer's (:meth:`.DynamicModel.neighbours`):
+        each speed law, course interval and passing side, one at a time."""
+        _, motion, _, sides, setup = self.cheapest_choices(1)[0]
+        suffix = "" if round_ == 1 else f" (round {round_})"
+        for start in self.model.neighbours(setup, motion, sides):  # (distinct: a choice has local optima)
+            self.attempt(start.label + suffix, start.theta, start.speed, dict(enumerate(start.sides)),
+                         True, start.laws, setup.key[-1])
+
     def restart_round(self, suffix: str) -> None:
-        """The best answer solved again with the windows reset to its transients, then that one's answer
-        moved (:meth:`.DynamicModel.restarts`); ``suffix`` ends their labels."""
-        for answer in self.cheapest_choices(1):
+        """The best answers of the choices near the cheapest (:meth:`close_choices`) solved again with the windows
+        reset to their transients, then those answers moved (:meth:`.DynamicModel.restarts`): a choice
+        has local optima, and a close one's best may lie below the cheapest's. ``suffix``
+        ends their labels."""
+        for answer in self.close_choices():
             self.restart(answer, "windows reset to the transients" + suffix,
                          self.model.tight_windows(answer[4], answer[1]["x"]))
-        for answer in self.cheapest_choices(1):
+        for answer in self.close_choices():
             for label, x, theta in self.model.restarts(answer[4], answer[1]):
                 self.restart(answer, label + suffix, x, theta)
 
@@ -620,11 +650,17 @@ class _DynamicSearch(_Search):
                                                               "lam_g": res.lam_g, "lam_x": res.lam_x})
 
     def cheapest_choices(self, count: int) -> list:
-        """The best answer of each of the ``count`` cheapest discrete choices (passing sides, speed laws)."""
+        """The best answer of each of the ``count`` cheapest discrete choices (passing sides, speed laws,
+        course windows and turn directions)."""
         best = {}
         for answer in sorted(self.answers, key=lambda a: a[0]):
-            best.setdefault((answer[3], answer[4].laws), answer)
+            best.setdefault((answer[3], answer[4].laws, answer[4].key[1]), answer)
         return list(best.values())[:count]
+
+    def close_choices(self) -> list:
+        """The best answer of each discrete choice whose best is within :data:`RESTART_SPAN` of the cheapest."""
+        choices = self.cheapest_choices(len(self.answers))
+        return [a for a in choices if a[0] <= choices[0][0] * (1.0 + RESTART_SPAN)]
 
     def rescue(self, starts) -> None:
         """The recovery search of the instantaneous model from the starts (max-min separation), and the
