@@ -174,6 +174,15 @@ def arcs_contain(arcs: Iterable[Arc], angle_deg: ArrayLike, tol_deg: float = 0.0
     return bool(inside) if a.ndim == 0 else inside
 
 
+def arc_intervals(arcs: Iterable[Arc]) -> tuple[tuple[float, float], ...]:
+    """The arc set as sorted, disjoint intervals ``(lo, hi)`` of ``[0, 360]`` with ``lo < hi``.
+
+    For a linear course axis (plots): an arc through north becomes two intervals, one ending at
+    360 and one starting at 0; the whole circle is ``((0.0, 360.0),)``.
+    """
+    return tuple(_to_intervals(arcs))
+
+
 def arc_endpoints(arcs: Iterable[Arc]) -> tuple[float, ...]:
     """All endpoints of a canonical arc set (where a course constraint can bind)."""
     return tuple(x for arc in normalize_arcs(arcs) if arc != FULL_CIRCLE[0] for x in arc)

@@ -26,6 +26,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
+from .angles import arc_intervals
 from .encounter import Encounter, Pair
 from .errors import InvalidTypeError
 from .status import Status
@@ -198,14 +199,9 @@ def _encounter_bands(encounter: Encounter, i: int):
 
 
 def _arc_spans(arcs) -> list[tuple[float, float]]:
-    """``(start, width)`` spans within [0, 360] (an arc through north is split in two)."""
-    spans = []
-    for lo, hi in arcs:
-        if hi > 360.0:
-            spans += [(lo, 360.0 - lo), (0.0, hi - 360.0)]
-        else:
-            spans.append((lo, hi - lo))
-    return spans
+    """``(start, width)`` spans of an arc set on the [0, 360] axis (an arc through north, ``lo > hi``
+    as :mod:`deconflict_opt.angles` writes it, is split in two)."""
+    return [(lo, hi - lo) for lo, hi in arc_intervals(arcs)]
 
 
 def draw_bands(ax_course, ax_speed, encounter: Encounter) -> None:

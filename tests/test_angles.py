@@ -26,6 +26,7 @@ from deconflict_opt.angles import (
     FULL_CIRCLE,
     angular_distance_deg,
     arc_endpoints,
+    arc_intervals,
     arcs_complement,
     arcs_contain,
     arcs_intersection,
@@ -603,6 +604,14 @@ def test_arc_endpoints():
     assert arc_endpoints(FULL_CIRCLE) == ()
     assert arc_endpoints(EMPTY) == ()
     assert arc_endpoints([(10.0, 20.0), (20.0, 30.0)]) == (10.0, 30.0)
+
+
+def test_arc_intervals_split_an_arc_through_north():
+    # the arc set's own convention (lo > hi wraps), as course_bands returns it: two pieces of [0, 360]
+    assert arc_intervals([(324.5, 74.4)]) == ((0.0, 74.4), (324.5, 360.0))
+    assert arc_intervals([(90.0, 100.0), (95.0, 120.0)]) == ((90.0, 120.0),)
+    assert arc_intervals(FULL_CIRCLE) == ((0.0, 360.0),)
+    assert arc_intervals(EMPTY) == ()
 
 
 @pytest.mark.parametrize(

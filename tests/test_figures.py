@@ -84,6 +84,35 @@ def test_areas_are_drawn_where_the_area_is():
     assert pink[0] > pink[1] + 40 and tuple(white) == (255, 255, 255)
 
 
+def _drawn_course_arcs(ax, row: int):
+    """The courses shaded in one row of the course-band axes, as a canonical arc set."""
+    from deconflict_opt.angles import normalize_arcs
+
+    spans = [(float(p.vertices[:, 0].min()), float(p.vertices[:, 0].max()))
+             for c in ax.collections for p in c.get_paths() if abs(p.vertices[:, 1].mean() - row) < 0.5]
+    return normalize_arcs(spans)
+
+
+def test_a_course_band_through_north_is_drawn_as_that_arc():
+    # Figure 7: UAV1's band is [324.54°, 74.40°] (through north), as `deconflict example fig7` prints it;
+    # the figure once shaded the courses between 74° and 325° instead: the safe ones
+    from deconflict_opt.analytic import closest_approach, course_bands
+
+    enc = load_encounter(Path(__file__).resolve().parents[1] / "examples" / "fig7.toml")
+    pair = enc.pair()
+    ax = figures.bands_figure(enc).axes[0]
+    for row, uav in enumerate((1, 2)):
+        drawn = _drawn_course_arcs(ax, row)
+        assert np.allclose(drawn, course_bands(pair, uav), atol=1e-9), (uav, drawn)
+    assert course_bands(pair, 1)[0][0] > course_bands(pair, 1)[0][1]  # the case in point: it wraps
+    # and independently of course_bands: the shaded courses are those with D_min < d_min
+    lo, hi = _drawn_course_arcs(ax, 0)[0]
+    for k in np.arange(0.0, 360.0, 0.5):
+        if min(abs(k - lo), abs(k - hi)) > 0.1:
+            shaded = k >= lo or k <= hi
+            assert shaded == (closest_approach(pair.with_motion(course1_deg=k)).distance < pair.d_min), k
+
+
 def test_figures_refuse_wrong_inputs():
     with pytest.raises(TypeError, match="Pair"):
         figures.figure7("fig7")
