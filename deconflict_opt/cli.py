@@ -267,10 +267,21 @@ def _cmd_example(args) -> int:
     return 0
 
 
+def _version() -> str:
+    """The installed package's version (its metadata: one source, pyproject.toml)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("deconflict_opt")
+    except PackageNotFoundError:  # run from a source tree that was never installed
+        return "unknown (not installed)"
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="deconflict", description=__doc__.splitlines()[0],
                                      epilog="encounter file schema: python -c 'import deconflict_opt.scenario as s; "
                                             "help(s)'")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
     ex = sub.add_parser("example", help="resolve one of the paper's encounters analytically")
     ex.add_argument("name", nargs="?", default="fig7", choices=sorted(EXAMPLES))

@@ -31,6 +31,15 @@ def test_unknown_example_is_a_usage_error(capsys):
     assert exc.value.code == 2 and "invalid choice" in capsys.readouterr().err
 
 
+def test_version_is_the_package_version(capsys):
+    from importlib.metadata import version
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.strip() == f"deconflict {version('deconflict_opt')}"
+
+
 def test_entry_point_is_installed():
     script = Path(sys.executable).with_name("deconflict")
     exe = str(script) if script.exists() else shutil.which("deconflict")
