@@ -18,7 +18,7 @@ import math
 import sys
 from pathlib import Path
 
-from .encounter import Encounter, Pair
+from .encounter import Pair
 from .errors import DeconflictError, InvalidInputError
 from .units import KNOT, NMI
 
@@ -130,47 +130,49 @@ def _solve_json(res, check) -> dict:
     }
 
 
-def _worst_pair(enc: Encounter) -> tuple[int, int]:
-    """The pair with the smallest closest approach (the analytic method's pair)."""
-    import numpy as np
+def _analytic_json(res) -> dict:
+    """The machine-readable result of ``solve --method analytic`` (SI units, degrees for courses)."""
+    seps = [{"first": s.first, "second": s.second, "distance": s.distance, "time": s.time}
+            for s in _analytic_separations(res)]
+    # objective: the nearest safe point's distance from the programme, in the metric of its kind
+    return {"status": res.status.value, "reason": res.reason, "objective": res.cost, "method": "analytic",
+            "manoeuvre": res.kind.value, "pair": [res.pair.first, res.pair.second],
+            "acceptable": res.joint.acceptable,
+            "manoeuvres": [{"uav": m.uav, "course_deg": m.course_deg, "speed": m.speed} for m in res.motions],
+            "separations": seps,
+            "zones": [{"uav": z.first, "zone": z.second, "distance": z.distance, "time": z.time}
+                      for z in res.joint.zones]}
 
-    from .analytic import disturbance_matrix
 
-    d = disturbance_matrix(enc).distance
-    a, b = np.unravel_index(int(np.argmin(d)), d.shape)
-    return (int(a), int(b)) if a < b else (int(b), int(a))
+def _analytic_separations(res):
+    """Every pair's closest approach after the analytic manoeuvre, in the encounter's order."""
+    from .analytic import PairApproach
+
+    after, n = res.joint.after, len(res.motions)
+    return [PairApproach(after.names[i], after.names[j], float(after.distance[i, j]), float(after.time[i, j]))
+            for i in range(n) for j in range(i + 1, n)]
 
 
-def _analytic(scenario, as_json: bool) -> tuple[str, int]:
-    """The paper's procedure: nearest safe courses of the most dangerous pair, then the joint check
-    of that manoeuvre against every other UAV (instantaneous manoeuvres)."""
-    from .analytic import nearest_safe_courses
-    from .analytic.third import check_joint_manoeuvre
-    from .status import Status
+def _analytic_report(scenario, res) -> str:
+    """Readable: the pair, the manoeuvre per UAV, every pair's closest approach after it, the status."""
+    from .analytic import ManoeuvreKind
 
-    enc = scenario.encounter
-    a, b = _worst_pair(enc)
-    pair = enc.pair(a, b)
-    best = nearest_safe_courses(pair)
-    names = (enc.uavs[a].name, enc.uavs[b].name)
-    courses = {names[0]: best.course1_deg, names[1]: best.course2_deg} if best.status is Status.OPTIMAL else {}
-    joint = check_joint_manoeuvre(enc, courses)
-    after = joint.after
-    seps = [{"first": after.names[i], "second": after.names[j], "distance": float(after.distance[i, j]),
-             "time": float(after.time[i, j])} for i in range(len(enc.uavs)) for j in range(i + 1, len(enc.uavs))]
-    ok = best.status.solved and joint.acceptable
-    if as_json:
-        # objective: the distance of the nearest safe courses from the programme in the (K1, K2) plane, degrees
-        out = {"status": best.status.value, "reason": best.reason, "objective": best.cost, "method": "analytic",
-               "pair": list(names), "acceptable": joint.acceptable,
-               "manoeuvres": [{"uav": u.name, "course_deg": courses.get(u.name, u.course_deg), "speed": u.speed}
-                              for u in enc.uavs], "separations": seps}
-        return _json(out), 0 if ok else 1
-    lines = [f"analytic method on the most dangerous pair {names[0]}-{names[1]} (instantaneous manoeuvres)",
-             describe(pair), "", "joint check of the course manoeuvre against every UAV:"]
-    lines += [f"  {s['first']}-{s['second']}: D_min {s['distance'] / NMI:.3f} mi at {s['time']:.1f} s" for s in seps]
-    lines.append(f"acceptable: {'yes' if joint.acceptable else 'NO: another pair loses separation'}")
-    return "\n".join(lines), 0 if ok else 1
+    cost = f"{res.cost / KNOT:.2f} kn" if res.kind is ManoeuvreKind.SPEEDS else f"{res.cost:.2f}°"
+    lines = [f"analytic method on the most dangerous pair {res.pair.first}-{res.pair.second} "
+             f"(D_min {res.pair.distance / NMI:.3f} mi; instantaneous manoeuvres)",
+             f"manoeuvre: {res.kind.value} (cost {cost})", "",
+             f"{'UAV':<8}{'course (deg)':>30}{'speed (kn)':>18}"]
+    for u, m in zip(scenario.encounter.uavs, res.motions):
+        lines.append(f"{u.name:<8}{f'{u.course_deg:.2f}° → {m.course_deg:.2f}°':>30}"
+                     f"{f'{u.speed / KNOT:.2f} → {m.speed / KNOT:.2f}':>18}")
+    lines += ["", "joint check of the manoeuvre against every UAV and zone:"]
+    lines += [f"  {s.first}-{s.second}: D_min {s.distance / NMI:.3f} mi at {s.time:.1f} s"
+              for s in _analytic_separations(res)]
+    lines += [f"  {z.first}-zone {z.second}: {z.distance / NMI:.3f} mi from its centre at {z.time:.1f} s"
+              for z in res.joint.zones]
+    lines += [f"acceptable: {'yes' if res.joint.acceptable else 'NO'}",
+              f"status {res.status.value}" + (f": {res.reason}" if res.reason else "")]
+    return "\n".join(lines)
 
 
 def _plot_solve(res, target: Path, stem: str) -> list[Path]:
@@ -197,9 +199,11 @@ def _cmd_solve(args) -> int:
 
     scenario = load_scenario(args.file)
     if args.method == "analytic":
-        text, code = _analytic(scenario, args.json)
-        print(text)
-        return code
+        from .analytic import resolve_analytic
+
+        res = resolve_analytic(scenario.encounter, scenario.limits)
+        print(_json(_analytic_json(res)) if args.json else _analytic_report(scenario, res))
+        return 0 if res.status.solved else 1
     res = solve(scenario.encounter, method=args.method, weights=scenario.weights, limits=scenario.limits)
     check = res.verify()
     print(_json(_solve_json(res, check)) if args.json else _solve_report(scenario, res, check))
@@ -213,8 +217,11 @@ def _cmd_areas(args) -> int:
     from .figures import areas_figure, bands_figure
     from .scenario import load_scenario
 
+    from .analytic import most_dangerous_pair
+
     enc = load_scenario(args.file).encounter
-    a, b = (enc.index(n) for n in args.pair) if args.pair else _worst_pair(enc)
+    worst = None if args.pair else most_dangerous_pair(enc)
+    a, b = (enc.index(n) for n in (args.pair or (worst.first, worst.second)))
     if a == b:
         raise InvalidInputError(f"--pair needs two different UAVs, got {args.pair!r}")
     names = (enc.uavs[a].name, enc.uavs[b].name)

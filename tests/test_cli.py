@@ -92,6 +92,50 @@ def test_analytic_pair_manoeuvre_fails_with_the_third_uav(capsys):
     assert main(["solve", str(EXAMPLES_DIR / "three_uav.toml"), "--method", "analytic", "--json"]) == 1
     out = json.loads(capsys.readouterr().out)
     assert out["acceptable"] is False and len(out["separations"]) == 3
+    # a script reading the status must not fly it: UAV1 and UAV2 would pass 0.261 mi apart
+    assert out["status"] == "infeasible" and "UAV1-UAV2" in out["reason"]
+
+
+def _analytic_json(path, capsys):
+    import json
+
+    code = main(["solve", str(path), "--method", "analytic", "--json"])
+    return code, json.loads(capsys.readouterr().out)
+
+
+def test_analytic_keeps_the_courses_of_uavs_that_may_not_turn(capsys):
+    code, out = _analytic_json(EXAMPLES_DIR / "fig9.toml", capsys)  # can_turn = false: braking only
+    assert code == 0 and out["status"] == "optimal" and out["manoeuvre"] == "speeds"
+    assert [m["course_deg"] for m in out["manoeuvres"]] == [90.0, 180.0]
+    assert out["manoeuvres"][0]["speed"] < 17 * 0.514444 and out["separations"][0]["distance"] >= 1852 * (1 - 1e-9)
+
+
+def test_analytic_non_cooperative_uav_holds(tmp_path, capsys):
+    text = (EXAMPLES_DIR / "fig7.toml").read_text().replace("course_deg = 315", "course_deg = 315\ncooperative = false")
+    (tmp_path / "one.toml").write_text(text)
+    code, out = _analytic_json(tmp_path / "one.toml", capsys)
+    assert code == 0 and out["status"] == "optimal"
+    held = out["manoeuvres"][1]
+    assert held["course_deg"] == 315.0 and held["speed"] == pytest.approx(20 * 0.514444, rel=1e-5)
+
+
+def test_analytic_with_nobody_free_is_exit_1(tmp_path, capsys):
+    text = (EXAMPLES_DIR / "fig7.toml").read_text().replace("course_deg = 315", "course_deg = 315\ncooperative = false")
+    text = text.replace("course_deg = 45", "course_deg = 45\ncooperative = false")
+    (tmp_path / "stuck.toml").write_text(text)
+    code, out = _analytic_json(tmp_path / "stuck.toml", capsys)
+    assert code == 1 and out["status"] == "infeasible" and out["reason"]
+    assert [m["course_deg"] for m in out["manoeuvres"]] == [45.0, 315.0]
+
+
+def test_analytic_passes_forbidden_sectors_through(tmp_path, capsys):
+    # UAV1's unrestricted evasion course 52.11° is forbidden
+    text = (EXAMPLES_DIR / "fig7.toml").read_text() + '\n[[sector]]\nuav = "UAV1"\nfrom_deg = 50\nto_deg = 60\n'
+    (tmp_path / "sector.toml").write_text(text)
+    code, out = _analytic_json(tmp_path / "sector.toml", capsys)
+    assert code == 0 and out["status"] == "optimal"
+    assert not 50.0 + 1e-6 < out["manoeuvres"][0]["course_deg"] < 60.0 - 1e-6
+    assert out["separations"][0]["distance"] >= 1852 * (1 - 1e-9)
 
 
 def test_solve_plot_png_and_folder(tmp_path, capsys):
