@@ -2,10 +2,13 @@
 Sobol and Morris indices against known answers, study files."""
 
 import dataclasses
+import hashlib
+import json
 import math
 import pickle
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -204,6 +207,106 @@ def test_resume_after_a_crash_solves_each_remaining_sample_once(tmp_path, monkey
     assert run_study(study, tmp_path / "crashed").solved == 0 and nothing == []
     run_study(study, tmp_path / "whole")
     _same_results(load_results(tmp_path / "crashed"), load_results(tmp_path / "whole"))
+
+
+def _manifest(out):
+    return json.loads((out / "study.json").read_text())
+
+
+def _set_manifest(out, manifest):
+    (out / "study.json").write_text(json.dumps(manifest))
+
+
+def _truncate(out, name):
+    path = out / name
+    path.write_bytes(path.read_bytes()[:path.stat().st_size // 2])
+
+
+def _swap_in_chunk_0(out, name):
+    """Chunk 0's bytes under another chunk's name, its checksum recorded too: only the sample range tells."""
+    (out / name).write_bytes(next(out.glob("chunk-000000.*")).read_bytes())
+    _record_checksum(out, name)
+
+
+def _garble(out, name):
+    """Bytes no parser reads, with a matching checksum recorded."""
+    (out / name).write_bytes(b"PAR1\x00garbage" if name.endswith("parquet") else b"\xff\xfe\x00")
+    _record_checksum(out, name)
+
+
+def _record_checksum(out, name):
+    manifest = _manifest(out)
+    manifest["chunks"][name]["sha256"] = hashlib.sha256((out / name).read_bytes()).hexdigest()
+    _set_manifest(out, manifest)
+
+
+def _unrecord(out, name):
+    """The chunk written, the crash before the manifest recorded it."""
+    manifest = _manifest(out)
+    del manifest["chunks"][name]
+    _set_manifest(out, manifest)
+
+
+DAMAGES = {"truncated": (_truncate, "sha256"), "other samples": (_swap_in_chunk_0, "does not hold samples 2 to 3"),
+           "unreadable": (_garble, "unreadable as"), "unrecorded": (_unrecord, "not recorded in study.json"),
+           "deleted": (lambda out, name: (out / name).unlink(), "cannot be read")}
+
+
+@pytest.mark.parametrize("damage", sorted(DAMAGES))
+@pytest.mark.parametrize("fmt", ["csv", "parquet"])
+def test_a_damaged_chunk_is_solved_again_and_loading_it_is_refused(tmp_path, monkeypatch, capsys, fmt, damage):
+    """Each check of a chunk (recorded, checksum, readable, its samples): loading names the chunk instead of
+    returning partial data; a rerun solves that chunk alone again, says so, and the table is then the one
+    of an untouched run, sample by sample."""
+    study = _study(sampler="lhs", samples=6, seed=3, chunk_size=2)
+    out, name = tmp_path / "damaged", f"chunk-000001.{fmt}"
+    run_study(study, out, fmt=fmt)
+    run_study(study, tmp_path / "whole", fmt=fmt)
+    hurt, reason = DAMAGES[damage]
+    hurt(out, name)
+    if damage != "unrecorded":   # an unrecorded chunk is not a result yet: loading leaves it out
+        with pytest.raises(study_run.ChunkError, match=f"{name}: .*{reason}") as exc:
+            load_results(out)
+        assert exc.value.path == out / name and isinstance(exc.value, InvalidInputError)
+    solved = _counting(monkeypatch)
+    run = run_study(study, out, fmt=fmt)
+    assert solved == [2, 3] and (run.solved, run.resumed) == (2, 4)
+    assert [b.file for b in run.bad_chunks] == [name] and reason in run.bad_chunks[0].reason
+    assert f"{name} solved again: " in capsys.readouterr().err
+    _same_results(load_results(out), load_results(tmp_path / "whole"))
+    assert run_study(study, out, fmt=fmt).bad_chunks == ()
+
+
+def test_a_crash_while_a_chunk_is_written_leaves_nothing_that_looks_finished(tmp_path, monkeypatch):
+    """Killed with chunk 1's bytes written and fsynced but not yet renamed into place: no chunk 1, and the
+    manifest records chunk 0 alone. A temporary file a hard kill would leave behind is no chunk either."""
+    study = _study(sampler="lhs", samples=4, seed=3, chunk_size=2)
+    replace = study_run.os.replace
+
+    def crash_before_chunk_1_is_in_place(src, dst):
+        if Path(dst).name == "chunk-000001.parquet":
+            raise KeyboardInterrupt("simulated crash")
+        replace(src, dst)
+
+    monkeypatch.setattr(study_run.os, "replace", crash_before_chunk_1_is_in_place)
+    with pytest.raises(KeyboardInterrupt):
+        run_study(study, tmp_path)
+    monkeypatch.setattr(study_run.os, "replace", replace)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["chunk-000000.parquet", "study.json"]
+    assert list(_manifest(tmp_path)["chunks"]) == ["chunk-000000.parquet"] and len(load_results(tmp_path)) == 2
+    (tmp_path / ".chunk-000001.parquet.k1ll3d.tmp").write_bytes(b"half a chunk")
+    run = run_study(study, tmp_path)
+    assert (run.solved, run.resumed, run.bad_chunks) == (2, 2, ())
+    assert list(load_results(tmp_path)["sample"]) == [0, 1, 2, 3]
+
+
+def test_the_manifest_records_each_chunk_with_its_checksum(tmp_path):
+    run_study(_study(sampler="lhs", samples=3, seed=1, chunk_size=2), tmp_path, fmt="csv")
+    chunks = _manifest(tmp_path)["chunks"]
+    assert sorted(chunks) == ["chunk-000000.csv", "chunk-000001.csv"]
+    assert [(c["start"], c["rows"]) for c in chunks.values()] == [(0, 2), (2, 1)]
+    for name, c in chunks.items():
+        assert c["sha256"] == hashlib.sha256((tmp_path / name).read_bytes()).hexdigest()
 
 
 def test_progress_bar_on_request(tmp_path, capsys):

@@ -3,9 +3,10 @@
 A :class:`Study` is a base encounter, :class:`Parameter` s (each sets one quantity over a grid or a
 distribution within bounds) and a :class:`Sampler`. :func:`run_study` solves every sample — in this
 process, on a local process pool or on a Dask cluster — and writes the results in chunk files as
-they come, so that a crash loses at most the chunks in flight and a rerun resumes where it stopped.
-:func:`load_results` reads them back as one pandas DataFrame; :func:`sobol_indices` and
-:func:`morris_indices` (SALib) and :func:`plot_scatter` / :func:`plot_indices` analyse them.
+they come (atomically, each recorded with its sha256 in the manifest), so that a crash loses at most
+the chunks in flight and a rerun resumes where it stopped, solving again any chunk that does not check
+out. :func:`load_results` reads them back as one pandas DataFrame (a damaged chunk: :class:`ChunkError`);
+:func:`sobol_indices` and :func:`morris_indices` (SALib) and :func:`plot_scatter` / :func:`plot_indices` analyse them.
 :func:`load_study` reads a study file; :func:`study_main` is what ``deconflict study`` runs.
 
 Targets (what a parameter sets; SI units, degrees where the name ends in ``_deg``)::
@@ -42,9 +43,9 @@ from __future__ import annotations
 
 from .analysis import morris_indices, plot_indices, plot_scatter, sobol_indices
 from .files import load_study, study_main, summary
-from .run import StudyRun, load_results, run_study, solve_chunk
+from .run import BadChunk, ChunkError, StudyRun, load_results, run_study, solve_chunk
 from .spec import Distribution, Parameter, Sampler, Study, sample_seed
 
-__all__ = ["Distribution", "Parameter", "Sampler", "Study", "StudyRun", "load_results", "load_study",
-           "morris_indices", "plot_indices", "plot_scatter", "run_study", "sample_seed", "sobol_indices",
+__all__ = ["BadChunk", "ChunkError", "Distribution", "Parameter", "Sampler", "Study", "StudyRun", "load_results",
+           "load_study", "morris_indices", "plot_indices", "plot_scatter", "run_study", "sample_seed", "sobol_indices",
            "solve_chunk", "study_main", "summary"]

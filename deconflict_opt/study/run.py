@@ -1,12 +1,17 @@
 """Running a study: one task per chunk of samples (serially, on a process pool or on Dask), chunk files
-written whole as they come, resuming from them; reading them back."""
+written atomically as they come and recorded with their checksums in the manifest, resuming from the
+ones that check out; reading them back, checked alike."""
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
+import io
 import json
 import math
 import os
 import sys
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -93,6 +98,35 @@ def solve_chunk(study: Study, start: int, values: np.ndarray):
 
 MANIFEST = "study.json"
 FORMATS = ("parquet", "csv")
+MAX_CHUNK_SIZE = 500
+"""Largest default chunk: what a crash can lose, and the memory a worker's result table takes."""
+TASKS_PER_WORKER = 4
+"""Default chunks per worker at least: every worker gets work, and the progress bar moves."""
+
+
+class ChunkError(InvalidInputError):
+    """A chunk file is missing, unreadable, or not what the manifest recorded when it was written.
+
+    Attributes
+    ----------
+    path : Path
+        The chunk file.
+    reason : str
+        What is wrong with it.
+    """
+
+    def __init__(self, path: Path, reason: str) -> None:
+        super().__init__(f"{path}: {reason}; run the study again to solve its samples again")
+        self.path = path
+        self.reason = reason
+
+
+@dataclass(frozen=True)
+class BadChunk:
+    """A chunk :func:`run_study` found damaged and solved again: its file name and what was wrong."""
+
+    file: str
+    reason: str
 
 
 @dataclass(frozen=True)
@@ -112,6 +146,10 @@ class StudyRun:
         Wall time of this run.
     engine : str
         ``serial``, ``processes`` or ``dask``.
+    chunk_size : int
+        Samples per chunk.
+    bad_chunks : tuple of BadChunk
+        Chunk files found damaged (or not recorded in the manifest) and solved again.
     """
 
     out_dir: Path
@@ -121,40 +159,157 @@ class StudyRun:
     resumed: int
     seconds: float
     engine: str
+    chunk_size: int
+    bad_chunks: tuple[BadChunk, ...] = ()
+
+
+def default_chunk_size(samples: int, workers: int) -> int:
+    """Samples per chunk when none is given: at least :data:`TASKS_PER_WORKER` chunks per worker (so
+    that none idles and the progress bar moves), at most :data:`MAX_CHUNK_SIZE`, at least 1."""
+    return max(1, min(MAX_CHUNK_SIZE, math.ceil(samples / (TASKS_PER_WORKER * workers))))
 
 
 def _chunk_path(out: Path, j: int, fmt: str) -> Path:
     return out / f"chunk-{j:06d}.{fmt}"
 
 
-def _manifest(study: Study, out: Path, chunk_size: int, fmt: str) -> None:
-    """Write the manifest, or check that the one there is of the same study and chunking."""
-    info = {"name": study.name, "fingerprint": study.fingerprint(), "samples": study.size, "chunk_size": chunk_size,
-            "format": fmt, "sampler": study.sampler.value, "parameters": [p.name for p in study.parameters]}
+def _chunk_range(manifest: dict, j: int) -> range:
+    """The samples chunk ``j`` holds, from the manifest's study size and chunk size."""
+    size = manifest["chunk_size"]
+    return range(j * size, min((j + 1) * size, manifest["samples"]))
+
+
+def _read_manifest(out: Path) -> dict | None:
     path = out / MANIFEST
-    if path.exists():
-        old = json.loads(path.read_text(encoding="utf-8"))
-        for key in ("fingerprint", "chunk_size", "format"):
-            if old.get(key) != info[key]:
-                raise InvalidInputError(f"{out}: holds results of another study or chunking ({MANIFEST}: {key} = "
-                                        f"{old.get(key)!r}, this run: {info[key]!r}); use another out_dir")
+    if not path.exists():
+        return None
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InvalidInputError(f"{path}: cannot read the study manifest: {exc}") from exc
+    if not isinstance(manifest, dict) or not {"samples", "chunk_size", "format"} <= set(manifest):
+        raise InvalidInputError(f"{path}: not a study manifest (needs samples, chunk_size and format)")
+    manifest.setdefault("chunks", {})  # a manifest of an older version records none: each is solved again
+    return manifest
+
+
+def _open_manifest(study: Study, out: Path, chunk_size: int | None, fmt: str, workers: int) -> dict:
+    """The manifest of ``out``: the one there (checked to be of the same study and chunking), or a new
+    one, written before any solve. ``chunk_size`` None: the one there, or :func:`default_chunk_size`."""
+    old = _read_manifest(out)
+    if chunk_size is None:
+        chunk_size = old["chunk_size"] if old else default_chunk_size(study.size, workers)
+    info = {"name": study.name, "fingerprint": study.fingerprint(), "samples": study.size, "chunk_size": chunk_size,
+            "format": fmt, "sampler": study.sampler.value, "parameters": [p.name for p in study.parameters],
+            "chunks": {}}
+    if old is None:
+        out.mkdir(parents=True, exist_ok=True)
+        _write_manifest(out, info)
+        return info
+    for key in ("fingerprint", "chunk_size", "format"):
+        if old.get(key) != info[key]:
+            raise InvalidInputError(f"{out}: holds results of another study or chunking ({MANIFEST}: {key} = "
+                                    f"{old.get(key)!r}, this run: {info[key]!r}); use another out_dir")
+    return old
+
+
+def _write_manifest(out: Path, manifest: dict) -> None:
+    _atomic_write(out / MANIFEST, (json.dumps(manifest, indent=1) + "\n").encode("utf-8"))
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    """Write ``data`` as ``path`` whole or not at all.
+
+    A temporary file in the same folder (a rename is atomic only within one file system; its name
+    matches no chunk) is flushed and fsynced before it is renamed into place, and the folder after the
+    rename, so that neither a crash nor a power cut leaves a partial file under the final name.
+    """
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    _fsync_dir(path.parent)
+
+
+def _fsync_dir(folder: Path) -> None:
+    """Make a rename in ``folder`` durable (POSIX; elsewhere folders cannot be opened, and need not be)."""
+    if not hasattr(os, "O_DIRECTORY"):
         return
-    out.mkdir(parents=True, exist_ok=True)
-    _atomic_write(path, lambda p: p.write_text(json.dumps(info, indent=1) + "\n", encoding="utf-8"))
+    fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
-def _atomic_write(path: Path, write) -> None:
-    """Write through a temporary file renamed into place: a chunk file is whole or absent."""
-    tmp = path.with_name(path.name + ".tmp")
-    write(tmp)
-    os.replace(tmp, path)
+def _chunk_bytes(frame, fmt: str) -> bytes:
+    """A chunk's file contents: serialised in memory, so that the checksum is of exactly what is written."""
+    return frame.to_parquet(None, index=False) if fmt == "parquet" else frame.to_csv(index=False).encode("utf-8")
 
 
-def _write_chunk(frame, path: Path, fmt: str) -> None:
-    if fmt == "parquet":
-        _atomic_write(path, lambda p: frame.to_parquet(p, index=False))
-    else:
-        _atomic_write(path, lambda p: frame.to_csv(p, index=False))
+def _write_chunk(out: Path, manifest: dict, j: int, frame) -> None:
+    """Write chunk ``j``, then record it (samples, rows, sha256) in the manifest: a chunk file the
+    manifest does not record (a crash between the two) is not trusted."""
+    path = _chunk_path(out, j, manifest["format"])
+    data = _chunk_bytes(frame, manifest["format"])
+    _atomic_write(path, data)
+    samples = frame["sample"].to_numpy()
+    manifest["chunks"][path.name] = {"start": int(samples[0]), "rows": len(frame),
+                                     "sha256": hashlib.sha256(data).hexdigest()}
+    _write_manifest(out, manifest)
+
+
+def _read_chunk(out: Path, manifest: dict, j: int):
+    """Chunk ``j`` as a DataFrame, checked against the manifest: recorded, its checksum, readable, and
+    holding exactly its samples. Raises :class:`ChunkError` saying what is wrong."""
+    pd = require("pandas")
+    fmt = manifest["format"]
+    path = _chunk_path(out, j, fmt)
+    record = manifest["chunks"].get(path.name)
+    expected = _chunk_range(manifest, j)
+    if record is None:
+        raise ChunkError(path, f"not recorded in {MANIFEST} (its write did not finish)")
+    if (record.get("start"), record.get("rows")) != (expected.start, len(expected)):
+        raise ChunkError(path, f"{MANIFEST} records samples from {record.get('start')!r}, {record.get('rows')!r} "
+                               f"rows; the chunk holds {len(expected)} from {expected.start}")
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise ChunkError(path, f"cannot be read ({exc.strerror or exc})") from exc
+    digest = hashlib.sha256(data).hexdigest()
+    if digest != record.get("sha256"):
+        raise ChunkError(path, f"sha256 {digest[:12]}... differs from the one recorded in {MANIFEST} "
+                               f"({str(record.get('sha256'))[:12]}...): the file changed after it was written")
+    try:
+        frame = (pd.read_parquet if fmt == "parquet" else pd.read_csv)(io.BytesIO(data))
+    except Exception as exc:  # the parsers' own errors (ArrowInvalid, ParserError, ...): all mean unreadable
+        raise ChunkError(path, f"unreadable as {fmt}: {type(exc).__name__}: {exc}") from exc
+    if "sample" not in frame.columns or not np.array_equal(frame["sample"].to_numpy(), np.asarray(expected)):
+        raise ChunkError(path, f"does not hold samples {expected.start} to {expected.stop - 1} ({len(frame)} rows)")
+    return frame
+
+
+def _bad_chunks(out: Path, manifest: dict, chunks: int) -> tuple[list[int], list[BadChunk]]:
+    """Which chunks to solve: those never written, and those damaged (each with its reason)."""
+    fmt = manifest["format"]
+    pending, bad = [], []
+    for j in range(chunks):
+        path = _chunk_path(out, j, fmt)
+        if path.name not in manifest["chunks"] and not path.exists():
+            pending.append(j)
+            continue
+        try:
+            _read_chunk(out, manifest, j)
+        except ChunkError as exc:
+            pending.append(j)
+            bad.append(BadChunk(path.name, exc.reason))
+    return pending, bad
 
 
 def run_study(study: Study, out_dir, workers: int | None = None, scheduler: str | None = None, client=None,
@@ -165,8 +320,10 @@ def run_study(study: Study, out_dir, workers: int | None = None, scheduler: str 
     ----------
     study : Study
     out_dir : str or path
-        Gets ``study.json`` (the manifest) and ``chunk-NNNNNN.<fmt>`` files, each written whole once
-        its samples are solved. Chunks already there are not solved again; a directory holding another
+        Gets ``study.json`` (the manifest) and ``chunk-NNNNNN.<fmt>`` files, each written atomically
+        once its samples are solved and recorded in the manifest with its sha256. On a rerun every
+        chunk is checked (recorded, checksum, readable, its samples); good ones are not solved again,
+        damaged ones are, each with a line on stderr naming it and why. A directory holding another
         study's results is refused.
     workers : int, optional
         Local worker processes (None or 1: this process). They are spawned, not forked (a clean
@@ -176,7 +333,8 @@ def run_study(study: Study, out_dir, workers: int | None = None, scheduler: str 
     client : distributed.Client, optional
         A Dask client to use instead (not closed here).
     chunk_size : int, optional
-        Samples per chunk (default ``study.chunk_size``).
+        Samples per chunk. Default ``study.chunk_size``; if that is None too, the chunking of the
+        results already in ``out_dir``, or :func:`default_chunk_size` for the workers (Dask: its threads).
     fmt : {"parquet", "csv"}
     progress : bool, optional
         Show a progress bar (default: when stderr is a terminal).
@@ -200,25 +358,54 @@ def run_study(study: Study, out_dir, workers: int | None = None, scheduler: str 
     if fmt == "parquet":
         require("pyarrow")
     t0 = time.perf_counter()
-    out = Path(out_dir)
-    _manifest(study, out, chunk_size, fmt)
-    values = study.sample_values()
-    starts = range(0, len(values), chunk_size)
-    pending = [j for j in range(len(starts)) if not _chunk_path(out, j, fmt).exists()]
-    tasks = [(j, starts[j], values[starts[j]:starts[j] + chunk_size]) for j in pending]
-    todo = sum(len(v) for _, _, v in tasks)
-    tqdm = require("tqdm").tqdm
-    bar = tqdm(total=todo, unit="sample", desc=study.name,
-               disable=not (sys.stderr.isatty() if progress is None else progress))
     engine = "dask" if scheduler is not None or client is not None else "processes" if engines else "serial"
+    with _dask_client(scheduler, client) if engine == "dask" else contextlib.nullcontext() as client:
+        slots = _slots(client) if engine == "dask" else workers or 1
+        out = Path(out_dir)
+        manifest = _open_manifest(study, out, chunk_size, fmt, slots)
+        chunk_size = manifest["chunk_size"]
+        values = study.sample_values()
+        starts = range(0, len(values), chunk_size)
+        pending, bad = _bad_chunks(out, manifest, len(starts))
+        for b in bad:  # said now, not after the run: the user learns at once that results were damaged
+            print(f"study {study.name!r}: {b.file} solved again: {b.reason}", file=sys.stderr)
+        tasks = [(j, starts[j], values[starts[j]:starts[j] + chunk_size]) for j in pending]
+        todo = sum(len(v) for _, _, v in tasks)
+        _solve_tasks(study, out, manifest, tasks, engine, workers, client, progress)
+    return StudyRun(out, len(values), len(starts), todo, len(values) - todo, time.perf_counter() - t0, engine,
+                    chunk_size, tuple(bad))
+
+
+def _solve_tasks(study, out: Path, manifest: dict, tasks, engine: str, workers, client, progress) -> None:
+    """Run the tasks on the engine, writing each chunk as it comes, with a progress bar in samples."""
+    tqdm = require("tqdm").tqdm
+    bar = tqdm(total=sum(len(v) for _, _, v in tasks), unit="sample", desc=study.name,
+               disable=not (sys.stderr.isatty() if progress is None else progress))
     run = {"serial": _run_serial, "processes": _run_processes, "dask": _run_dask}[engine]
     try:
-        for j, frame in run(study, tasks, workers=workers, scheduler=scheduler, client=client):
-            _write_chunk(frame, _chunk_path(out, j, fmt), fmt)
+        for j, frame in run(study, tasks, workers=workers, client=client):
+            _write_chunk(out, manifest, j, frame)
             bar.update(len(frame))
     finally:
         bar.close()
-    return StudyRun(out, len(values), len(starts), todo, len(values) - todo, time.perf_counter() - t0, engine)
+
+
+@contextlib.contextmanager
+def _dask_client(scheduler: str | None, client):
+    """The given Dask client, or one of the scheduler's, closed at the end (only if opened here)."""
+    if client is not None:
+        yield client
+        return
+    own = require("distributed").Client(scheduler)
+    try:
+        yield own
+    finally:
+        own.close()
+
+
+def _slots(client) -> int:
+    """How many tasks a Dask cluster runs at once: its workers' threads."""
+    return max(1, sum(client.nthreads().values()))
 
 
 def _run_serial(study, tasks, **_):
@@ -240,34 +427,35 @@ def _run_processes(study, tasks, workers, **_):
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _run_dask(study, tasks, scheduler, client, **_):
+def _run_dask(study, tasks, client, **_):
     """On a Dask cluster: the study scattered to every worker once, one task per chunk."""
     distributed = require("distributed")
-    own = client is None
-    client = distributed.Client(scheduler) if own else client
-    try:
-        # a key of its own (hash=False): the content-hashed key is shared with any other client that
-        # scattered the same study, and its release by that client loses this run's tasks' data
-        shared = client.scatter(study, broadcast=True, hash=False)
-        futures = {client.submit(solve_chunk, shared, start, values, pure=False): j for j, start, values in tasks}
-        for future in distributed.as_completed(futures):
-            yield futures[future], future.result()
-    finally:
-        if own:
-            client.close()
+    # a key of its own (hash=False): the content-hashed key is shared with any other client that
+    # scattered the same study, and its release by that client loses this run's tasks' data
+    shared = client.scatter(study, broadcast=True, hash=False)
+    futures = {client.submit(solve_chunk, shared, start, values, pure=False): j for j, start, values in tasks}
+    for future in distributed.as_completed(futures):
+        yield futures[future], future.result()
 
 
 def load_results(out_dir):
-    """The results written by :func:`run_study` so far, one row per sample in sample order (a DataFrame)."""
+    """The results written by :func:`run_study` so far, one row per sample in sample order (a DataFrame).
+
+    Only the chunks the manifest records count, and each is checked as on resuming (checksum,
+    readable, its samples): a damaged one raises :class:`ChunkError` naming it, rather than returning
+    partial data.
+    """
     pd = require("pandas")
     out = Path(out_dir)
-    path = out / MANIFEST
-    if not path.exists():
+    manifest = _read_manifest(out)
+    if manifest is None:
         raise InvalidInputError(f"out_dir {str(out)!r} holds no study results (no {MANIFEST})")
-    fmt = json.loads(path.read_text(encoding="utf-8"))["format"]
-    files = sorted(out.glob(f"chunk-*.{fmt}"))
-    read = pd.read_parquet if fmt == "parquet" else pd.read_csv
-    if not files:
+    chunks = math.ceil(manifest["samples"] / manifest["chunk_size"])
+    names = {_chunk_path(out, j, manifest["format"]).name: j for j in range(chunks)}
+    unknown = sorted(set(manifest["chunks"]) - set(names))
+    if unknown:
+        raise ChunkError(out / unknown[0], f"recorded in {MANIFEST} but not a chunk of this study's chunking")
+    frames = [_read_chunk(out, manifest, names[name]) for name in sorted(manifest["chunks"])]
+    if not frames:
         return pd.DataFrame()
-    frame = pd.concat([read(f) for f in files], ignore_index=True)
-    return frame.sort_values("sample", kind="stable").reset_index(drop=True)
+    return pd.concat(frames, ignore_index=True)
