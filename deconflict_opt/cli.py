@@ -257,7 +257,9 @@ def _cmd_study(args) -> int:
         from .study import study_main
     except ImportError as exc:
         raise DeconflictError(f"sensitivity studies are not available: {exc}") from exc
-    return study_main(args.file, args.out, workers=args.workers, scheduler=args.scheduler)
+    # only when given (None is study_main's default): the call without it is as before
+    chunking = {} if args.chunk_size is None else {"chunk_size": args.chunk_size}
+    return study_main(args.file, args.out, workers=args.workers, scheduler=args.scheduler, **chunking)
 
 
 def _cmd_example(args) -> int:
@@ -297,6 +299,8 @@ def _parser() -> argparse.ArgumentParser:
     where = st.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, default=None, metavar="N", help="local worker processes")
     where.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="a Dask scheduler")
+    st.add_argument("--chunk-size", type=int, default=None, metavar="N",
+                    help="samples per chunk file (default: the study file's, else a few chunks per worker)")
     st.set_defaults(run=_cmd_study)
     return parser
 

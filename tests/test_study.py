@@ -320,8 +320,42 @@ def test_a_different_study_is_not_mixed_into_old_results(tmp_path):
     run_study(_study(sampler="lhs", samples=2, seed=1), tmp_path)
     with pytest.raises(InvalidInputError, match="fingerprint"):
         run_study(_study(sampler="lhs", samples=2, seed=2), tmp_path)
-    with pytest.raises(InvalidInputError, match="chunk_size"):
-        run_study(_study(sampler="lhs", samples=2, seed=1), tmp_path, chunk_size=1)
+    with pytest.raises(InvalidInputError, match="chunk_size"):   # the default chunked it by 1
+        run_study(_study(sampler="lhs", samples=2, seed=1), tmp_path, chunk_size=2)
+
+
+def test_default_chunk_size_gives_each_worker_several_chunks():
+    assert [study_run.default_chunk_size(n, w) for n, w in ((20, 2), (20, 1), (3, 4), (1, 8), (10**6, 2))] == \
+        [3, 5, 1, 1, study_run.MAX_CHUNK_SIZE]
+
+
+def test_default_chunks_give_both_workers_work_and_move_the_bar(tmp_path, monkeypatch):
+    """20 samples on 2 workers: 7 chunks of at most 3 (was one chunk of 20: one busy process, the bar at
+    0/20 until the end), the bar moved once per chunk; a rerun on another number of workers keeps the
+    chunking it finds, and an explicit chunk size overrides the default."""
+    tqdm = pytest.importorskip("tqdm")
+    moves = []
+    monkeypatch.setattr(tqdm.tqdm, "update", lambda bar, n=1: moves.append(n))
+    study = _study(sampler="lhs", samples=20, seed=6)
+    run = run_study(study, tmp_path / "pool", workers=2, progress=False)
+    assert (run.chunk_size, run.chunks, run.solved) == (3, 7, 20)
+    assert sorted(moves) == [2, 3, 3, 3, 3, 3, 3] and len(list((tmp_path / "pool").glob("chunk-*"))) == 7
+    again = run_study(study, tmp_path / "pool")
+    assert (again.chunk_size, again.solved, again.resumed) == (3, 0, 20)
+    assert run_study(study, tmp_path / "ten", chunk_size=10).chunks == 2
+    assert run_study(dataclasses.replace(study, chunk_size=20), tmp_path / "one").chunks == 1
+    _same_results(load_results(tmp_path / "pool"), load_results(tmp_path / "ten"))
+
+
+def test_cli_chunk_size_overrides_the_study_file(tmp_path, capsys):
+    from deconflict_opt.cli import main
+
+    path = _files(tmp_path)   # chunk_size = 8: 16 samples in 2 chunks
+    assert main(["study", str(path), "--out", str(tmp_path / "out"), "--chunk-size", "5"]) == 0
+    assert "16 samples (saltelli, 2 parameters, ipopt) in 4 chunks" in capsys.readouterr().out
+    assert _manifest(tmp_path / "out")["chunk_size"] == 5
+    assert main(["study", str(path), "--out", str(tmp_path / "bad"), "--chunk-size", "0"]) == 2
+    assert "chunk_size must be >= 1, got 0" in capsys.readouterr().err and not (tmp_path / "bad").exists()
 
 
 def test_csv_chunks_read_back_as_parquet_ones(tmp_path):

@@ -42,7 +42,7 @@ def load_study(path) -> Study:
         method = "ipopt"               # ipopt | sqp | sqpmethod
         verify = false                 # also fly every answer
         outputs = ["objective"]        # result columns whose indices the summary reports
-        chunk_size = 500               # samples per chunk file
+        chunk_size = 500               # samples per chunk file (default: from the workers)
 
         [[parameter]]                  # one or more
         name = "d_min"                 # required: its result column
@@ -178,15 +178,17 @@ def _parameter(f, where: str, entry: dict) -> Parameter:
 # ----------------------------------------------------------------- the command line's entry
 
 
-def study_main(path, out_dir, workers: int | None = None, scheduler: str | None = None) -> int:
+def study_main(path, out_dir, workers: int | None = None, scheduler: str | None = None,
+               chunk_size: int | None = None) -> int:
     """Run a study file to the end (resuming), print a summary and write figures to ``out_dir``.
 
-    What ``deconflict study FILE.toml --out DIR [--workers N | --scheduler tcp://HOST:PORT]`` runs.
-    Returns the exit code: 0, or 2 after printing the error of a bad study file or argument.
+    What ``deconflict study FILE.toml --out DIR [--workers N | --scheduler tcp://HOST:PORT]
+    [--chunk-size N]`` runs (``chunk_size`` overrides the file's). Returns the exit code: 0, or 2
+    after printing the error of a bad study file or argument.
     """
     try:
         study = load_study(path)
-        run = run_study(study, out_dir, workers=workers, scheduler=scheduler)
+        run = run_study(study, out_dir, workers=workers, scheduler=scheduler, chunk_size=chunk_size)
     except DeconflictError as exc:
         print(f"deconflict study: error: {exc}", file=sys.stderr)
         return 2

@@ -178,8 +178,9 @@ class Study:
     outputs : tuple of str
         Result columns whose indices :func:`study_main` reports.
     name : str
-    chunk_size : int
-        Samples per chunk file (the default of :func:`run_study`).
+    chunk_size : int, optional
+        Samples per chunk file (the default of :func:`run_study`); None: chosen from the workers
+        (:func:`~deconflict_opt.study.run.default_chunk_size`).
     """
 
     encounter: Encounter
@@ -194,7 +195,7 @@ class Study:
     verify: bool = False
     outputs: tuple[str, ...] = ("objective",)
     name: str = "study"
-    chunk_size: int = 500
+    chunk_size: int | None = None
 
     def __post_init__(self) -> None:
         from ..optimiser import _method
@@ -210,8 +211,10 @@ class Study:
             raise InvalidInputError(f"Study.parameters: duplicate or reserved names {clash}")
         object.__setattr__(self, "parameters", params)
         object.__setattr__(self, "sampler", enum(Sampler, "Study.sampler", self.sampler))
-        for name in ("samples", "levels", "chunk_size"):
+        for name in ("samples", "levels"):
             object.__setattr__(self, name, count(f"Study.{name}", getattr(self, name)))
+        if self.chunk_size is not None:
+            object.__setattr__(self, "chunk_size", count("Study.chunk_size", self.chunk_size))
         object.__setattr__(self, "seed", count("Study.seed", self.seed, minimum=0))
         object.__setattr__(self, "method", _method(self.method).value)
         for name, kind in (("weights", Weights), ("limits", Limits)):
