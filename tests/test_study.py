@@ -446,6 +446,8 @@ def test_indices_need_the_matching_sampler_and_every_sample():
     rows.loc[3, "y"] = np.nan
     with pytest.raises(InvalidInputError, match="not finite in 1 samples"):
         sobol_indices(salt, rows, "y")
+    with pytest.raises(InvalidInputError, match="no outputs"):   # was pandas' 'No objects to concatenate'
+        sobol_indices(salt, rows, [])
 
 
 # ----------------------------------------------------------------- study files
@@ -488,6 +490,10 @@ distance = { value = 3, unit = "NM" }
 course_deg = 315
 speed = { value = 20, unit = "kn" }
 """
+
+
+NORMAL = 'high = {{ value = 1.2, unit = "NM" }}\ndistribution = "normal"\nmean = {mean}\nstd = {std}'
+"""Parameter 0 of STUDY_FILE as a truncated normal."""
 
 
 def _files(tmp_path, text=STUDY_FILE):
@@ -542,6 +548,17 @@ def test_study_file_with_the_encounter_inline_reads_as_with_a_file(tmp_path):
     ("high = 12.3", 'high = "fast"', "parameter[1].high", "'fast'"),
     ("[[parameter]]", "[[parameters]]", "(top level)", "parameters"),
     ("seed = 1", "seed = = 1", "malformed TOML", "line"),
+    ('outputs = ["objective"]', 'outputs = ["objectve"]', "study.outputs", "'objectve'"),
+    ('outputs = ["objective"]', 'outputs = ["UAV2.braking"]', "study.outputs", "'UAV2.braking'"),  # text
+    ('outputs = ["objective"]', 'outputs = ["verified_separation"]', "study.outputs", "verified"),  # verify off
+    ('outputs = ["objective"]', 'outputs = "objective"', "study.outputs", "'objective'"),
+    ('high = { value = 1.2, unit = "NM" }', NORMAL.format(mean="1.0", std='{ value = 0.1, unit = "NM" }'),
+     "parameter[0].mean", "1.0"),                      # metres beside NM bounds: every sample on a bound
+    ('high = { value = 1.2, unit = "NM" }', NORMAL.format(mean='{ value = 1, unit = "NM" }', std="0.1"),
+     "parameter[0].std", "0.1"),
+    ('high = { value = 1.2, unit = "NM" }', NORMAL.format(mean='{ value = 1.5, unit = "NM" }',
+                                                          std='{ value = 0.1, unit = "NM" }'), "parameter[0]", "mean"),
+    ('sampler = "saltelli"', 'sampler = "grid"\nlevels = 1000000', "study", "1000000000000 samples"),
 ])
 def test_malformed_study_file_names_file_field_and_value(tmp_path, old, new, field, value):
     assert old in STUDY_FILE
@@ -550,6 +567,42 @@ def test_malformed_study_file_names_file_field_and_value(tmp_path, old, new, fie
         load_study(path)
     message = str(exc.value)
     assert str(tmp_path) in message and field in message and value in message, message
+
+
+def test_a_normal_parameter_in_a_file_with_units_throughout(tmp_path):
+    text = STUDY_FILE.replace('high = { value = 1.2, unit = "NM" }', NORMAL.format(
+        mean='{ value = 1, unit = "NM" }', std='{ value = 0.1, unit = "NM" }'), 1)
+    p = load_study(_files(tmp_path, text)).parameters[0]
+    assert (p.distribution.value, p.mean, p.std) == ("normal", pytest.approx(NMI), pytest.approx(0.1 * NMI))
+
+
+@pytest.mark.parametrize("outputs", [["objectve"], ["objectve", "max_course_chnage_deg"]])
+def test_misspelt_outputs_are_refused_before_any_solve(tmp_path, monkeypatch, capsys, outputs):
+    """Were checked only in the summary, after every solve (exit code 0), and all of them misspelt ended
+    in pandas' 'No objects to concatenate'."""
+    path = _files(tmp_path, STUDY_FILE.replace('outputs = ["objective"]', f"outputs = {json.dumps(outputs)}"))
+    solved = _counting(monkeypatch)
+    assert study_main(path, tmp_path / "out") == 2
+    err = capsys.readouterr().err
+    assert f"{path}: study.outputs: " in err and f"{outputs!r} not numeric result columns" in err
+    assert "'UAV1.speed'" in err   # and the columns it may name
+    assert solved == [] and not (tmp_path / "out").exists()
+
+
+def test_a_study_too_big_for_memory_is_refused_when_it_is_made():
+    """A 10^9-point grid ended in a MemoryError; the size is now known without making the grids."""
+    params = (D_MIN, Parameter("v2", "uav[1].speed", 8.0, 12.0), Parameter("x", "uav[0].x", 0.0, 10.0))
+    with pytest.raises(InvalidInputError, match=r"Study: 1000000000 samples \(levels / parameter values: a grid "
+                                                r"of 1000 x 1000 x 1000\) would need about .* GB"):
+        Study(BASE, params, sampler="grid", levels=1000)
+    with pytest.raises(InvalidInputError, match=r"1000000000 samples \(samples = 1000000000\)"):
+        Study(BASE, params, sampler="lhs", samples=10**9)
+    assert Study(BASE, params, sampler="grid", levels=100).size == 10**6   # fits: made, not sampled
+
+
+def test_a_normal_mean_outside_its_bounds_is_refused():
+    with pytest.raises(InvalidInputError, match=r"mean \(1.0\) must lie within \[low, high\] = \[1481.6"):
+        Parameter("d", "d_min", 0.8 * NMI, 1.2 * NMI, distribution="normal", mean=1.0, std=100.0)
 
 
 def test_study_main_reports_a_bad_file_with_exit_code_2(tmp_path, capsys):

@@ -29,6 +29,8 @@ def _indices(study: Study, results, outputs, sampler: Sampler, analyse) -> objec
     if study.sampler is not sampler:
         raise InvalidInputError(f"these indices need the {sampler.value} sampler; the study used {study.sampler.value}")
     outputs = study.outputs if outputs is None else (outputs,) if isinstance(outputs, str) else tuple(outputs)
+    if not outputs:
+        raise InvalidInputError("no outputs to compute indices of: give outputs, or set Study.outputs")
     frames = []
     for output in outputs:
         y = _output_vector(study, results, output)

@@ -14,7 +14,7 @@ from .. import _checks
 from ..errors import DeconflictError, InvalidInputError, InvalidTypeError
 from .analysis import morris_indices, plot_indices, plot_scatter, sobol_indices
 from .run import StudyRun, load_results, run_study
-from .spec import Parameter, Sampler, Study, count, enum
+from .spec import Parameter, Sampler, Study, check_outputs, count, enum
 from .targets import parse_target
 
 
@@ -68,13 +68,14 @@ def load_study(path) -> Study:
     params = [_parameter(f, f"parameter[{i}]", entry)
               for i, entry in enumerate(f.tables("parameter", data["parameter"], _PARAMETER_KEYS, ("name", "target")))]
     options = {k: head[k] for k in sorted(_STUDY_KEYS - {"encounter", "outputs"}) if k in head}
-    if "outputs" in head:
-        if not isinstance(head["outputs"], list):
-            raise f.error("study.outputs", f"must be a list of result columns, got {head['outputs']!r}")
-        options["outputs"] = tuple(head["outputs"])
     options.setdefault("name", path.stem)
     for key, value in options.items():  # each alone first, so that an error names its field
         _check_option(f, key, value)
+    if "outputs" in head:
+        if not isinstance(head["outputs"], list):
+            raise f.error("study.outputs", f"must be a list of result columns, got {head['outputs']!r}")
+        options["outputs"] = f.build("study.outputs", check_outputs, head["outputs"], scenario.encounter,
+                                     options.get("verify", False))
     return f.build("study", Study, scenario.encounter, tuple(params), weights=scenario.weights,
                    limits=scenario.limits, **options)
 
@@ -168,11 +169,26 @@ def _parameter(f, where: str, entry: dict) -> Parameter:
     for key in ("low", "high", "mean", "std"):
         if key in entry:
             kwargs[key] = f.quantity(f"{where}.{key}", entry[key], units)
+    _check_spread_units(f, where, entry, units)
     if "values" in entry:
         if not isinstance(entry["values"], list) or not entry["values"]:
             raise f.error(f"{where}.values", f"must be a non-empty list, got {entry['values']!r}")
         kwargs["values"] = tuple(f.quantity(f"{where}.values[{i}]", v, units) for i, v in enumerate(entry["values"]))
     return f.build(where, Parameter, **kwargs)
+
+
+def _check_spread_units(f, where: str, entry: dict, units: dict) -> None:
+    """Where a bound carries a unit, the mean and std must too: a bare number is SI (metres, m/s), and
+    a mean of 1.0 written beside bounds in NM puts every sample of the truncated normal on a bound."""
+    with_unit = [k for k in ("low", "high") if isinstance(entry.get(k), dict)]
+    if not units or not with_unit:
+        return
+    for key in ("mean", "std"):
+        if key in entry and not isinstance(entry[key], dict):
+            si = next(name for name, factor in units.items() if factor == 1.0)
+            raise f.error(f"{where}.{key}", f"a bare number ({entry[key]!r}, read as {si}) while {with_unit[0]} is "
+                                            f"in {entry[with_unit[0]]['unit']!r}: write it as "
+                                            f"{{ value = {entry[key]!r}, unit = \"...\" }}")
 
 
 # ----------------------------------------------------------------- the command line's entry
@@ -205,22 +221,18 @@ def summary(study: Study, run: StudyRun, results) -> list[str]:
              f"{study.method}) in {run.chunks} chunks; {run.solved} solved now, {run.resumed} resumed, "
              f"{run.seconds:.1f} s on {run.engine}",
              "statuses: " + ", ".join(f"{k} {v}" for k, v in results["status"].value_counts().items())]
-    for output in study.outputs:
-        y = results[output].to_numpy(dtype=float) if output in results.columns else None
-        if y is None:
-            lines.append(f"{output}: not a result column")
-            continue
+    for output in study.outputs:  # result columns all (Study checks them when it is made)
+        y = results[output].to_numpy(dtype=float)
         q = np.nanpercentile(y, [5, 50, 95]) if np.isfinite(y).any() else [math.nan] * 3
         lines.append(f"{output}: median {q[1]:.6g} (5% {q[0]:.6g}, 95% {q[2]:.6g})")
         plot_scatter(study, results, output, out / f"scatter_{output}.png")
         lines.append(f"  figure {out / f'scatter_{output}.png'}")
     lines.append(f"solve time: median {1e3 * results['solve_time'].median():.2f} ms per sample")
     analyses = {Sampler.SALTELLI: ("Sobol", sobol_indices), Sampler.MORRIS: ("Morris", morris_indices)}
-    if study.sampler in analyses:
+    if study.sampler in analyses and study.outputs:
         title, analyse = analyses[study.sampler]
-        known = [o for o in study.outputs if o in results.columns]
         try:
-            indices = analyse(study, results, known)
+            indices = analyse(study, results, study.outputs)
         except InvalidInputError as exc:
             return lines + [f"{title} indices: not computed: {exc}"]
         lines += [f"{title} indices:", indices.to_string(float_format=lambda x: f"{x:.3f}")]

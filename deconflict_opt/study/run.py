@@ -21,14 +21,7 @@ import numpy as np
 from ..encounter import Encounter
 from ..errors import InvalidInputError, InvalidTypeError
 from ._optional import require
-from .spec import Study, count, sample_seed
-
-
-SUMMARY_OUTPUTS = ("objective", "min_separation", "clearance_ratio", "max_course_change_deg", "max_speed_change",
-                   "time_loss")
-"""Numeric outputs of every sample (NaN for one the library refused)."""
-UAV_OUTPUTS = ("course_change_deg", "speed", "speed_change", "turn_onset", "brake_onset", "braking", "time_loss")
-"""Per UAV: column ``<name>.<output>``."""
+from .spec import SUMMARY_OUTPUTS, UAV_OUTPUTS, Study, count, sample_seed
 
 
 def _outputs(study: Study, enc: Encounter, res, seconds: float, cpu: float) -> dict:

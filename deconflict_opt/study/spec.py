@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
 from dataclasses import dataclass, field
 from enum import Enum
 
@@ -114,7 +115,11 @@ class Parameter:
         if self.distribution is Distribution.LOGUNIFORM and low <= 0.0:
             raise InvalidInputError(f"{where}: a loguniform distribution needs low > 0, got {low!r}")
         if normal:
-            object.__setattr__(self, "mean", _checks.real(f"{where}: mean", self.mean))
+            mean = _checks.real(f"{where}: mean", self.mean)
+            if not low <= mean <= high:  # truncated there, every sample would lie on (or by) a bound
+                raise InvalidInputError(f"{where}: the normal distribution's mean ({mean!r}) must lie within "
+                                        f"[low, high] = [{low!r}, {high!r}] (SI units: a mean in other units?)")
+            object.__setattr__(self, "mean", mean)
             object.__setattr__(self, "std", _checks.positive(f"{where}: std", self.std))
         elif self.mean is not None or self.std is not None:
             raise InvalidInputError(f"{where}: mean and std are for the normal distribution, not {self.distribution.value}")
@@ -123,6 +128,10 @@ class Parameter:
     def bounds(self) -> tuple[float, float]:
         """The smallest and largest value it can take."""
         return (min(self.values), max(self.values)) if self.values is not None else (self.low, self.high)
+
+    def grid_size(self, levels: int) -> int:
+        """Number of points of its grid (without making it)."""
+        return len(self.values) if self.values is not None else levels
 
     def grid(self, levels: int) -> np.ndarray:
         """Its grid: ``values``, or ``levels`` evenly spaced points from low to high."""
@@ -221,13 +230,26 @@ class Study:
             if not isinstance(getattr(self, name), kind):
                 raise InvalidTypeError(f"Study.{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
         object.__setattr__(self, "verify", _checks.boolean("Study.verify", self.verify))
-        if isinstance(self.outputs, str) or not all(isinstance(o, str) for o in self.outputs):
-            raise InvalidTypeError(f"Study.outputs must be a sequence of column names, got {self.outputs!r}")
-        object.__setattr__(self, "outputs", tuple(self.outputs))
+        object.__setattr__(self, "outputs", check_outputs(self.outputs, self.encounter, self.verify))
         _checks.text("Study.name", self.name)
         if self.sampler is Sampler.SALTELLI and self.samples & (self.samples - 1):
             raise InvalidInputError(f"Study.samples must be a power of 2 for the Saltelli sampler, got {self.samples}")
+        self._check_size()
         self._probe()
+
+    def _check_size(self) -> None:
+        """Refuse a study whose samples and results would not fit in memory: now, not in a MemoryError
+        mid-run (a grid's size is the product of its parameters' levels: it grows fast)."""
+        memory = physical_memory()
+        need = study_bytes(self)
+        if memory is None or need <= MAX_MEMORY_SHARE * memory:
+            return
+        what = ("levels / parameter values: a grid of " + " x ".join(str(p.grid_size(self.levels))
+                                                                     for p in self.parameters)
+                if self.sampler is Sampler.GRID else f"samples = {self.samples}")
+        raise InvalidInputError(f"Study: {self.size} samples ({what}) would need about {need / 1e9:.3g} GB for their "
+                                f"values and results, more than half this machine's memory ({memory / 1e9:.3g} GB); "
+                                "make it smaller or split it into several studies")
 
     def _probe(self) -> None:
         """Each parameter alone at each bound must give a valid encounter: fail now, not mid-study."""
@@ -242,7 +264,7 @@ class Study:
     def size(self) -> int:
         """Number of samples."""
         d = len(self.parameters)
-        return {Sampler.GRID: math.prod(len(p.grid(self.levels)) for p in self.parameters),
+        return {Sampler.GRID: math.prod(p.grid_size(self.levels) for p in self.parameters),
                 Sampler.SALTELLI: self.samples * (d + 2), Sampler.MORRIS: self.samples * (d + 1)
                 }.get(self.sampler, self.samples)
 
@@ -301,10 +323,57 @@ def unit_problem(study: Study) -> dict:
 
 MORRIS_LEVELS = 4
 """Grid levels of the Morris sampler (SALib's default)."""
-_RESERVED = ("sample", "seed", "status", "reason", "objective", "min_separation", "clearance_ratio",
-             "max_course_change_deg", "max_speed_change", "time_loss", "iterations", "starts", "solve_time", "cpu_time",
-             "build_time", "nlp_built", "pid", "verified", "verified_separation")
+SUMMARY_OUTPUTS = ("objective", "min_separation", "clearance_ratio", "max_course_change_deg", "max_speed_change",
+                   "time_loss")
+"""Numeric outputs of every sample (NaN for one the library refused)."""
+UAV_OUTPUTS = ("course_change_deg", "speed", "speed_change", "turn_onset", "brake_onset", "braking", "time_loss")
+"""Per UAV: column ``<name>.<output>`` (``braking`` is text: the braking mode)."""
+SOLVE_STATS = ("iterations", "starts", "solve_time", "cpu_time", "build_time")
+"""Numbers about each solve."""
+_RESERVED = ("sample", "seed", "status", "reason") + SUMMARY_OUTPUTS + SOLVE_STATS + \
+    ("nlp_built", "pid", "verified", "verified_separation")
 """Result columns that are not per UAV (a parameter may not take their names)."""
+
+
+def numeric_outputs(encounter: Encounter, verify: bool) -> tuple[str, ...]:
+    """The result columns that hold a number in every row: what ``Study.outputs`` may name."""
+    per_uav = tuple(f"{u.name}.{k}" for u in encounter.uavs for k in UAV_OUTPUTS if k != "braking")
+    return SUMMARY_OUTPUTS + per_uav + SOLVE_STATS + (("verified_separation",) if verify else ())
+
+
+def check_outputs(outputs, encounter: Encounter, verify: bool) -> tuple[str, ...]:
+    """``outputs`` as a tuple, each a numeric result column of a study of ``encounter``; checked when the
+    study is made, so that a misspelt one fails before any solve, not in the summary after all of them."""
+    if isinstance(outputs, str) or not isinstance(outputs, (list, tuple)) or \
+            not all(isinstance(o, str) for o in outputs):
+        raise InvalidTypeError(f"Study.outputs must be a sequence of column names, got {outputs!r}")
+    known = numeric_outputs(encounter, verify)
+    unknown = [o for o in outputs if o not in known]
+    if unknown:
+        raise InvalidInputError(f"Study.outputs: {unknown} not numeric result columns; they are {list(known)}")
+    return tuple(outputs)
+
+
+MAX_MEMORY_SHARE = 0.5
+"""Of the machine's memory, what a study's sample values and result table may take (estimated)."""
+_CELL_BYTES = 8
+_TEXT_BYTES = 64
+"""A text cell of a DataFrame (status, reason, braking): a pointer and a small str object."""
+
+
+def study_bytes(study: Study) -> int:
+    """Estimated memory of a study's sample values and its whole result table (what load_results returns)."""
+    d, uavs = len(study.parameters), len(study.encounter.uavs)
+    numbers = 2 * d + len(_RESERVED) + len(UAV_OUTPUTS) * uavs
+    return study.size * (_CELL_BYTES * numbers + _TEXT_BYTES * (2 + uavs))
+
+
+def physical_memory() -> int | None:
+    """This machine's memory in bytes (None where the system does not say)."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):
+        return None
 
 
 def count(field_name: str, value: object, minimum: int = 1) -> int:
