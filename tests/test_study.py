@@ -115,6 +115,12 @@ def test_bad_targets_fail_when_the_study_is_made(target, message):
     assert message in str(exc.value)
 
 
+def test_two_parameters_setting_one_quantity_are_refused():
+    with pytest.raises(InvalidInputError, match=r"'a' \(uav\[1\].speed\) and 'b' \(uav\[UAV2\].speed\) set the same"):
+        Study(BASE, (Parameter("a", "uav[1].speed", 8.0, 9.0), Parameter("b", "uav[UAV2].speed", 9.0, 10.0)))
+    Study(BASE, (Parameter("a", "uav[1].speed", 8.0, 9.0), Parameter("b", "uav[0].speed", 7.0, 8.0)))
+
+
 def test_a_bound_the_library_refuses_fails_when_the_study_is_made():
     base = Encounter.from_pair(FIG7, Vehicle.ideal(max_speed=20.0))
     with pytest.raises(InvalidInputError) as exc:

@@ -15,7 +15,7 @@ from ..encounter import Encounter
 from ..errors import InvalidInputError, InvalidTypeError
 from ..options import Limits, Weights
 from ._optional import require
-from .targets import apply, parse_target
+from .targets import apply, parse_target, quantity_key
 
 
 class Distribution(str, Enum):
@@ -236,6 +236,17 @@ class Study:
             raise InvalidInputError(f"Study.samples must be a power of 2 for the Saltelli sampler, got {self.samples}")
         self._check_size()
         self._probe()
+        self._check_distinct_targets()
+
+    def _check_distinct_targets(self) -> None:
+        """Two parameters setting one quantity: the later overrides the earlier, which silently does nothing."""
+        seen: dict[tuple, Parameter] = {}
+        for p in self.parameters:
+            key = quantity_key(self.encounter, parse_target(p.target))
+            if key in seen:
+                raise InvalidInputError(f"Study.parameters: {seen[key].name!r} ({seen[key].target}) and {p.name!r} "
+                                        f"({p.target}) set the same quantity: the first would have no effect")
+            seen[key] = p
 
     def _check_size(self) -> None:
         """Refuse a study whose samples and results would not fit in memory: now, not in a MemoryError

@@ -50,6 +50,14 @@ def parse_target(text: str) -> _Target:
     return _Target(kind, name, which)
 
 
+def quantity_key(enc: Encounter, target: _Target) -> tuple:
+    """What a target sets, with its UAV or zone resolved to one spelling (``uav[1]`` = ``uav[UAV2]``)."""
+    which = target.which
+    if which is not None:
+        which = _zone(enc, which).name if target.kind == "zone" else enc.uavs[enc.index(which)].name
+    return target.kind, target.field, which
+
+
 def apply(enc: Encounter, target: _Target, value: float) -> Encounter:
     """The encounter with one quantity set (validated by the library's own classes)."""
     replace = dataclasses.replace
