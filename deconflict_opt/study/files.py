@@ -41,19 +41,20 @@ def load_study(path) -> Study:
         seed = 0
         method = "ipopt"               # ipopt | sqp | sqpmethod
         verify = false                 # also fly every answer
-        outputs = ["objective"]        # result columns whose indices the summary reports
-        chunk_size = 500               # samples per chunk file (default: from the workers)
+        outputs = ["objective"]        # numeric result columns whose indices the summary reports
+        chunk_size = 500               # samples per chunk file (default: a few chunks per worker)
 
         [[parameter]]                  # one or more
         name = "d_min"                 # required: its result column
         target = "d_min"               # required: the quantity it sets (module docstring)
         low = { value = 0.8, unit = "NM" }     # lengths and speeds may carry units
         high = { value = 1.2, unit = "NM" }    # (as in encounter files); other quantities are SI
-        distribution = "uniform"       # uniform | loguniform | normal (with mean, std)
+        distribution = "uniform"       # uniform | loguniform | normal (with mean in [low, high] and std,
+                                       # with units if a bound has one)
         # values = [1500.0, 1852.0]    # an explicit grid instead of low and high
 
-    Every error is an :class:`~deconflict_opt.errors.InvalidInputError` naming the file, the field
-    and the value.
+    The whole file is checked here, before any solve (a study too big for memory too). Every error is
+    an :class:`~deconflict_opt.errors.InvalidInputError` naming the file, the field and the value.
     """
     from ..scenario import _TOP, _File
 
