@@ -2,10 +2,13 @@
 Sobol and Morris indices against known answers, study files."""
 
 import dataclasses
+import hashlib
+import json
 import math
 import pickle
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -112,6 +115,12 @@ def test_bad_targets_fail_when_the_study_is_made(target, message):
     assert message in str(exc.value)
 
 
+def test_two_parameters_setting_one_quantity_are_refused():
+    with pytest.raises(InvalidInputError, match=r"'a' \(uav\[1\].speed\) and 'b' \(uav\[UAV2\].speed\) set the same"):
+        Study(BASE, (Parameter("a", "uav[1].speed", 8.0, 9.0), Parameter("b", "uav[UAV2].speed", 9.0, 10.0)))
+    Study(BASE, (Parameter("a", "uav[1].speed", 8.0, 9.0), Parameter("b", "uav[0].speed", 7.0, 8.0)))
+
+
 def test_a_bound_the_library_refuses_fails_when_the_study_is_made():
     base = Encounter.from_pair(FIG7, Vehicle.ideal(max_speed=20.0))
     with pytest.raises(InvalidInputError) as exc:
@@ -206,6 +215,106 @@ def test_resume_after_a_crash_solves_each_remaining_sample_once(tmp_path, monkey
     _same_results(load_results(tmp_path / "crashed"), load_results(tmp_path / "whole"))
 
 
+def _manifest(out):
+    return json.loads((out / "study.json").read_text())
+
+
+def _set_manifest(out, manifest):
+    (out / "study.json").write_text(json.dumps(manifest))
+
+
+def _truncate(out, name):
+    path = out / name
+    path.write_bytes(path.read_bytes()[:path.stat().st_size // 2])
+
+
+def _swap_in_chunk_0(out, name):
+    """Chunk 0's bytes under another chunk's name, its checksum recorded too: only the sample range tells."""
+    (out / name).write_bytes(next(out.glob("chunk-000000.*")).read_bytes())
+    _record_checksum(out, name)
+
+
+def _garble(out, name):
+    """Bytes no parser reads, with a matching checksum recorded."""
+    (out / name).write_bytes(b"PAR1\x00garbage" if name.endswith("parquet") else b"\xff\xfe\x00")
+    _record_checksum(out, name)
+
+
+def _record_checksum(out, name):
+    manifest = _manifest(out)
+    manifest["chunks"][name]["sha256"] = hashlib.sha256((out / name).read_bytes()).hexdigest()
+    _set_manifest(out, manifest)
+
+
+def _unrecord(out, name):
+    """The chunk written, the crash before the manifest recorded it."""
+    manifest = _manifest(out)
+    del manifest["chunks"][name]
+    _set_manifest(out, manifest)
+
+
+DAMAGES = {"truncated": (_truncate, "sha256"), "other samples": (_swap_in_chunk_0, "does not hold samples 2 to 3"),
+           "unreadable": (_garble, "unreadable as"), "unrecorded": (_unrecord, "not recorded in study.json"),
+           "deleted": (lambda out, name: (out / name).unlink(), "cannot be read")}
+
+
+@pytest.mark.parametrize("damage", sorted(DAMAGES))
+@pytest.mark.parametrize("fmt", ["csv", "parquet"])
+def test_a_damaged_chunk_is_solved_again_and_loading_it_is_refused(tmp_path, monkeypatch, capsys, fmt, damage):
+    """Each check of a chunk (recorded, checksum, readable, its samples): loading names the chunk instead of
+    returning partial data; a rerun solves that chunk alone again, says so, and the table is then the one
+    of an untouched run, sample by sample."""
+    study = _study(sampler="lhs", samples=6, seed=3, chunk_size=2)
+    out, name = tmp_path / "damaged", f"chunk-000001.{fmt}"
+    run_study(study, out, fmt=fmt)
+    run_study(study, tmp_path / "whole", fmt=fmt)
+    hurt, reason = DAMAGES[damage]
+    hurt(out, name)
+    if damage != "unrecorded":   # an unrecorded chunk is not a result yet: loading leaves it out
+        with pytest.raises(study_run.ChunkError, match=f"{name}: .*{reason}") as exc:
+            load_results(out)
+        assert exc.value.path == out / name and isinstance(exc.value, InvalidInputError)
+    solved = _counting(monkeypatch)
+    run = run_study(study, out, fmt=fmt)
+    assert solved == [2, 3] and (run.solved, run.resumed) == (2, 4)
+    assert [b.file for b in run.bad_chunks] == [name] and reason in run.bad_chunks[0].reason
+    assert f"{name} solved again: " in capsys.readouterr().err
+    _same_results(load_results(out), load_results(tmp_path / "whole"))
+    assert run_study(study, out, fmt=fmt).bad_chunks == ()
+
+
+def test_a_crash_while_a_chunk_is_written_leaves_nothing_that_looks_finished(tmp_path, monkeypatch):
+    """Killed with chunk 1's bytes written and fsynced but not yet renamed into place: no chunk 1, and the
+    manifest records chunk 0 alone. A temporary file a hard kill would leave behind is no chunk either."""
+    study = _study(sampler="lhs", samples=4, seed=3, chunk_size=2)
+    replace = study_run.os.replace
+
+    def crash_before_chunk_1_is_in_place(src, dst):
+        if Path(dst).name == "chunk-000001.parquet":
+            raise KeyboardInterrupt("simulated crash")
+        replace(src, dst)
+
+    monkeypatch.setattr(study_run.os, "replace", crash_before_chunk_1_is_in_place)
+    with pytest.raises(KeyboardInterrupt):
+        run_study(study, tmp_path)
+    monkeypatch.setattr(study_run.os, "replace", replace)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["chunk-000000.parquet", "study.json"]
+    assert list(_manifest(tmp_path)["chunks"]) == ["chunk-000000.parquet"] and len(load_results(tmp_path)) == 2
+    (tmp_path / ".chunk-000001.parquet.k1ll3d.tmp").write_bytes(b"half a chunk")
+    run = run_study(study, tmp_path)
+    assert (run.solved, run.resumed, run.bad_chunks) == (2, 2, ())
+    assert list(load_results(tmp_path)["sample"]) == [0, 1, 2, 3]
+
+
+def test_the_manifest_records_each_chunk_with_its_checksum(tmp_path):
+    run_study(_study(sampler="lhs", samples=3, seed=1, chunk_size=2), tmp_path, fmt="csv")
+    chunks = _manifest(tmp_path)["chunks"]
+    assert sorted(chunks) == ["chunk-000000.csv", "chunk-000001.csv"]
+    assert [(c["start"], c["rows"]) for c in chunks.values()] == [(0, 2), (2, 1)]
+    for name, c in chunks.items():
+        assert c["sha256"] == hashlib.sha256((tmp_path / name).read_bytes()).hexdigest()
+
+
 def test_progress_bar_on_request(tmp_path, capsys):
     run_study(_study(sampler="lhs", samples=3), tmp_path / "a", progress=True)
     assert "3/3" in capsys.readouterr().err
@@ -217,8 +326,42 @@ def test_a_different_study_is_not_mixed_into_old_results(tmp_path):
     run_study(_study(sampler="lhs", samples=2, seed=1), tmp_path)
     with pytest.raises(InvalidInputError, match="fingerprint"):
         run_study(_study(sampler="lhs", samples=2, seed=2), tmp_path)
-    with pytest.raises(InvalidInputError, match="chunk_size"):
-        run_study(_study(sampler="lhs", samples=2, seed=1), tmp_path, chunk_size=1)
+    with pytest.raises(InvalidInputError, match="chunk_size"):   # the default chunked it by 1
+        run_study(_study(sampler="lhs", samples=2, seed=1), tmp_path, chunk_size=2)
+
+
+def test_default_chunk_size_gives_each_worker_several_chunks():
+    assert [study_run.default_chunk_size(n, w) for n, w in ((20, 2), (20, 1), (3, 4), (1, 8), (10**6, 2))] == \
+        [3, 5, 1, 1, study_run.MAX_CHUNK_SIZE]
+
+
+def test_default_chunks_give_both_workers_work_and_move_the_bar(tmp_path, monkeypatch):
+    """20 samples on 2 workers: 7 chunks of at most 3 (was one chunk of 20: one busy process, the bar at
+    0/20 until the end), the bar moved once per chunk; a rerun on another number of workers keeps the
+    chunking it finds, and an explicit chunk size overrides the default."""
+    tqdm = pytest.importorskip("tqdm")
+    moves = []
+    monkeypatch.setattr(tqdm.tqdm, "update", lambda bar, n=1: moves.append(n))
+    study = _study(sampler="lhs", samples=20, seed=6)
+    run = run_study(study, tmp_path / "pool", workers=2, progress=False)
+    assert (run.chunk_size, run.chunks, run.solved) == (3, 7, 20)
+    assert sorted(moves) == [2, 3, 3, 3, 3, 3, 3] and len(list((tmp_path / "pool").glob("chunk-*"))) == 7
+    again = run_study(study, tmp_path / "pool")
+    assert (again.chunk_size, again.solved, again.resumed) == (3, 0, 20)
+    assert run_study(study, tmp_path / "ten", chunk_size=10).chunks == 2
+    assert run_study(dataclasses.replace(study, chunk_size=20), tmp_path / "one").chunks == 1
+    _same_results(load_results(tmp_path / "pool"), load_results(tmp_path / "ten"))
+
+
+def test_cli_chunk_size_overrides_the_study_file(tmp_path, capsys):
+    from deconflict_opt.cli import main
+
+    path = _files(tmp_path)   # chunk_size = 8: 16 samples in 2 chunks
+    assert main(["study", str(path), "--out", str(tmp_path / "out"), "--chunk-size", "5"]) == 0
+    assert "16 samples (saltelli, 2 parameters, ipopt) in 4 chunks" in capsys.readouterr().out
+    assert _manifest(tmp_path / "out")["chunk_size"] == 5
+    assert main(["study", str(path), "--out", str(tmp_path / "bad"), "--chunk-size", "0"]) == 2
+    assert "chunk_size must be >= 1, got 0" in capsys.readouterr().err and not (tmp_path / "bad").exists()
 
 
 def test_csv_chunks_read_back_as_parquet_ones(tmp_path):
@@ -309,6 +452,8 @@ def test_indices_need_the_matching_sampler_and_every_sample():
     rows.loc[3, "y"] = np.nan
     with pytest.raises(InvalidInputError, match="not finite in 1 samples"):
         sobol_indices(salt, rows, "y")
+    with pytest.raises(InvalidInputError, match="no outputs"):   # was pandas' 'No objects to concatenate'
+        sobol_indices(salt, rows, [])
 
 
 # ----------------------------------------------------------------- study files
@@ -351,6 +496,10 @@ distance = { value = 3, unit = "NM" }
 course_deg = 315
 speed = { value = 20, unit = "kn" }
 """
+
+
+NORMAL = 'high = {{ value = 1.2, unit = "NM" }}\ndistribution = "normal"\nmean = {mean}\nstd = {std}'
+"""Parameter 0 of STUDY_FILE as a truncated normal."""
 
 
 def _files(tmp_path, text=STUDY_FILE):
@@ -405,6 +554,17 @@ def test_study_file_with_the_encounter_inline_reads_as_with_a_file(tmp_path):
     ("high = 12.3", 'high = "fast"', "parameter[1].high", "'fast'"),
     ("[[parameter]]", "[[parameters]]", "(top level)", "parameters"),
     ("seed = 1", "seed = = 1", "malformed TOML", "line"),
+    ('outputs = ["objective"]', 'outputs = ["objectve"]', "study.outputs", "'objectve'"),
+    ('outputs = ["objective"]', 'outputs = ["UAV2.braking"]', "study.outputs", "'UAV2.braking'"),  # text
+    ('outputs = ["objective"]', 'outputs = ["verified_separation"]', "study.outputs", "verified"),  # verify off
+    ('outputs = ["objective"]', 'outputs = "objective"', "study.outputs", "'objective'"),
+    ('high = { value = 1.2, unit = "NM" }', NORMAL.format(mean="1.0", std='{ value = 0.1, unit = "NM" }'),
+     "parameter[0].mean", "1.0"),                      # metres beside NM bounds: every sample on a bound
+    ('high = { value = 1.2, unit = "NM" }', NORMAL.format(mean='{ value = 1, unit = "NM" }', std="0.1"),
+     "parameter[0].std", "0.1"),
+    ('high = { value = 1.2, unit = "NM" }', NORMAL.format(mean='{ value = 1.5, unit = "NM" }',
+                                                          std='{ value = 0.1, unit = "NM" }'), "parameter[0]", "mean"),
+    ('sampler = "saltelli"', 'sampler = "grid"\nlevels = 1000000', "study", "1000000000000 samples"),
 ])
 def test_malformed_study_file_names_file_field_and_value(tmp_path, old, new, field, value):
     assert old in STUDY_FILE
@@ -413,6 +573,42 @@ def test_malformed_study_file_names_file_field_and_value(tmp_path, old, new, fie
         load_study(path)
     message = str(exc.value)
     assert str(tmp_path) in message and field in message and value in message, message
+
+
+def test_a_normal_parameter_in_a_file_with_units_throughout(tmp_path):
+    text = STUDY_FILE.replace('high = { value = 1.2, unit = "NM" }', NORMAL.format(
+        mean='{ value = 1, unit = "NM" }', std='{ value = 0.1, unit = "NM" }'), 1)
+    p = load_study(_files(tmp_path, text)).parameters[0]
+    assert (p.distribution.value, p.mean, p.std) == ("normal", pytest.approx(NMI), pytest.approx(0.1 * NMI))
+
+
+@pytest.mark.parametrize("outputs", [["objectve"], ["objectve", "max_course_chnage_deg"]])
+def test_misspelt_outputs_are_refused_before_any_solve(tmp_path, monkeypatch, capsys, outputs):
+    """Were checked only in the summary, after every solve (exit code 0), and all of them misspelt ended
+    in pandas' 'No objects to concatenate'."""
+    path = _files(tmp_path, STUDY_FILE.replace('outputs = ["objective"]', f"outputs = {json.dumps(outputs)}"))
+    solved = _counting(monkeypatch)
+    assert study_main(path, tmp_path / "out") == 2
+    err = capsys.readouterr().err
+    assert f"{path}: study.outputs: " in err and f"{outputs!r} not numeric result columns" in err
+    assert "'UAV1.speed'" in err   # and the columns it may name
+    assert solved == [] and not (tmp_path / "out").exists()
+
+
+def test_a_study_too_big_for_memory_is_refused_when_it_is_made():
+    """A 10^9-point grid ended in a MemoryError; the size is now known without making the grids."""
+    params = (D_MIN, Parameter("v2", "uav[1].speed", 8.0, 12.0), Parameter("x", "uav[0].x", 0.0, 10.0))
+    with pytest.raises(InvalidInputError, match=r"Study: 1000000000 samples \(levels / parameter values: a grid "
+                                                r"of 1000 x 1000 x 1000\) would need about .* GB"):
+        Study(BASE, params, sampler="grid", levels=1000)
+    with pytest.raises(InvalidInputError, match=r"1000000000 samples \(samples = 1000000000\)"):
+        Study(BASE, params, sampler="lhs", samples=10**9)
+    assert Study(BASE, params, sampler="grid", levels=100).size == 10**6   # fits: made, not sampled
+
+
+def test_a_normal_mean_outside_its_bounds_is_refused():
+    with pytest.raises(InvalidInputError, match=r"mean \(1.0\) must lie within \[low, high\] = \[1481.6"):
+        Parameter("d", "d_min", 0.8 * NMI, 1.2 * NMI, distribution="normal", mean=1.0, std=100.0)
 
 
 def test_study_main_reports_a_bad_file_with_exit_code_2(tmp_path, capsys):
