@@ -10,7 +10,7 @@ from functools import cached_property
 import numpy as np
 
 from .angles import arcs_contain
-from .encounter import Encounter
+from .encounter import UAV, Encounter
 from .status import Status
 
 VERIFY_RTOL = 1e-9
@@ -233,23 +233,30 @@ class Resolution:
                 if d < zone.radius * (1.0 - self._rtol):
                     violations.append(f"{u.name}: {d:.6g} m from the centre of keep-out zone {zone.name} "
                                       f"(radius {zone.radius:.6g} m)")
-        for m, u in zip(self.manoeuvres, self.encounter.uavs):
-            if m.course_change_deg != 0.0 and not u.can_turn:
-                violations.append(f"{m.uav}: turns by {m.course_change_deg:.6g}° but may not turn")
-            if m.speed != u.speed and not u.can_change_speed:
-                violations.append(f"{m.uav}: speed {m.speed:.6g} m/s but may not change speed")
-        for m, (lo, hi) in zip(self.manoeuvres, self.speed_bounds):
-            if not lo * (1 - 1e-12) <= m.speed <= hi * (1 + 1e-12):
-                violations.append(f"{m.uav}: speed {m.speed:.6g} m/s outside [{lo:.6g}, {hi:.6g}]")
+        for m, u, bounds in zip(self.manoeuvres, self.encounter.uavs, self.speed_bounds):
+            violations += self._limit_violations(m, u, bounds)
         if self.dynamic:
             violations += self._flown_speed_violations()
-            forbidden = self.encounter.forbidden_courses(m.uav)
-            if m.course_change_deg != 0.0 and arcs_contain(forbidden, m.course_deg, tol_deg=-1e-9):
-                violations.append(f"{m.uav}: course {m.course_deg:.6g}° inside a forbidden sector {forbidden}")
-            if abs(m.course_change_deg) > self.max_course_change_deg + 1e-9:
-                violations.append(f"{m.uav}: course change {m.course_change_deg:.6g}° beyond "
-                                  f"±{self.max_course_change_deg:.6g}°")
         return Verification(not violations, tuple(seps), tuple(violations))
+
+    def _limit_violations(self, m: Manoeuvre, u: UAV, bounds: tuple[float, float]) -> list[str]:
+        """The limits one UAV's commands break: what it may do, its speed range, hazard sectors and the
+        largest course change."""
+        out = []
+        if m.course_change_deg != 0.0 and not u.can_turn:
+            out.append(f"{m.uav}: turns by {m.course_change_deg:.6g}° but may not turn")
+        if m.speed != u.speed and not u.can_change_speed:
+            out.append(f"{m.uav}: speed {m.speed:.6g} m/s but may not change speed")
+        lo, hi = bounds
+        if not lo * (1 - 1e-12) <= m.speed <= hi * (1 + 1e-12):
+            out.append(f"{m.uav}: speed {m.speed:.6g} m/s outside [{lo:.6g}, {hi:.6g}]")
+        forbidden = self.encounter.forbidden_courses(m.uav)
+        if m.course_change_deg != 0.0 and arcs_contain(forbidden, m.course_deg, tol_deg=-1e-9):
+            out.append(f"{m.uav}: course {m.course_deg:.6g}° inside a forbidden sector {forbidden}")
+        if abs(m.course_change_deg) > self.max_course_change_deg + 1e-9:
+            out.append(f"{m.uav}: course change {m.course_change_deg:.6g}° beyond "
+                       f"±{self.max_course_change_deg:.6g}°")
+        return out
 
     @staticmethod
     def _closest_sampled(dist, horizon: float) -> tuple[float, float]:
