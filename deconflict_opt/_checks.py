@@ -3,11 +3,22 @@
 from __future__ import annotations
 
 import math
+import sys
 from numbers import Real
 
 import numpy as np
 
 from .errors import InvalidInputError, InvalidTypeError
+
+
+def shown(value: object) -> str:
+    """``repr(value)``, except an integer too long to print usefully (or at all: Python refuses to turn
+    one of over 4300 digits into text), which is shown by its order of magnitude."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10 ** 30:
+        exponent = math.log10(abs(value))  # (exact for any int: no float conversion)
+        mantissa = 10.0 ** (exponent - math.floor(exponent))
+        return f"{'-' if value < 0 else ''}{mantissa:.6g}e+{math.floor(exponent)} (an int)"
+    return repr(value)
 
 
 def real(field: str, value: object) -> float:
@@ -17,7 +28,11 @@ def real(field: str, value: object) -> float:
     elif isinstance(value, bool) or not isinstance(value, Real):
         raise InvalidTypeError(f"{field} must be a real number, got {value!r} ({type(value).__name__})")
     else:
-        x = float(value)
+        try:
+            x = float(value)
+        except OverflowError:  # an int (or Fraction) beyond the largest float
+            raise InvalidInputError(f"{field} must be finite (within ±{sys.float_info.max:.6g}), "
+                                    f"got {shown(value)}") from None
     if not math.isfinite(x):
         raise InvalidInputError(f"{field} must be finite, got {value!r}")
     return x
@@ -39,7 +54,8 @@ def positive(field: str, value: object) -> float:
 
 def positive_or_inf(field: str, value: object) -> float:
     """A positive limit where ``inf`` means 'unlimited' (an ideal vehicle)."""
-    if isinstance(value, Real) and not isinstance(value, bool) and float(value) == math.inf:
+    # (compared, not converted: an int beyond the floats is refused by ``positive``, naming the field)
+    if isinstance(value, Real) and not isinstance(value, bool) and value == math.inf:
         return math.inf
     return positive(field, value)
 

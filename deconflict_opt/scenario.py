@@ -133,9 +133,12 @@ class _File:
         return [self.table(f"{path}[{i}]", v, allowed, required) for i, v in enumerate(value)]
 
     def number(self, path: str, value: object) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise self.error(path, f"must be a finite number, got {value!r}")
-        return float(value)
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            try:
+                return _checks.real(path, value)
+            except InvalidInputError:  # NaN, inf, or an int beyond the floats (TOML's are unbounded here)
+                pass
+        raise self.error(path, f"must be a finite number, got {_checks.shown(value)}")
 
     def quantity(self, path: str, value: object, units: Mapping[str, float]) -> float:
         """A bare number (SI) or ``{ value = ..., unit = ... }``."""

@@ -127,6 +127,18 @@ def test_pair_rejects_negative_distance_and_speeds(field, bad):
     assert repr(bad) in str(info.value)
 
 
+HUGE_INTS = [pytest.param(10 ** 400, id="1e400"), pytest.param(-(10 ** 400), id="-1e400"),
+             pytest.param(10 ** 5000, id="1e5000")]
+"""Integers beyond the largest float (the last one beyond what Python will even print: hence the ids)."""
+
+
+@pytest.mark.parametrize("field", PAIR_FIELDS)
+@pytest.mark.parametrize("bad", HUGE_INTS)
+def test_pair_rejects_integers_beyond_the_floats(field, bad):
+    with pytest.raises(InvalidInputError, match=rf"Pair.{field}.*got -?1e\+\d+ \(an int\)"):
+        Pair(**{**GOOD_PAIR, field: bad})
+
+
 @pytest.mark.parametrize("bad", [0.0, -0.0, -5.0])
 def test_pair_rejects_non_positive_d_min(bad):
     with pytest.raises(InvalidInputError, match=r"Pair.d_min.*> 0"):
@@ -319,6 +331,13 @@ def test_uav_validation(kwargs, error, pattern):
         uav(**kwargs)
 
 
+@pytest.mark.parametrize("field", ["x", "y", "course_deg", "speed"])
+@pytest.mark.parametrize("bad", HUGE_INTS)
+def test_uav_rejects_integers_beyond_the_floats(field, bad):
+    with pytest.raises(InvalidInputError, match=rf"UAV 'A': {field}.*1e\+\d+ \(an int\)"):
+        uav(**{field: bad})
+
+
 def test_uav_flags():
     u = uav(can_turn=False, can_change_speed=False)
     assert u.can_turn is False and u.can_change_speed is False
@@ -415,6 +434,12 @@ def test_encounter_rejects_wrong_uav_types(uavs, pattern):
                                             (True, InvalidTypeError)])
 def test_encounter_rejects_bad_d_min(bad, error):
     with pytest.raises(error, match="Encounter.d_min"):
+        Encounter(two_uavs(), bad)
+
+
+@pytest.mark.parametrize("bad", HUGE_INTS)
+def test_encounter_rejects_a_d_min_beyond_the_floats(bad):
+    with pytest.raises(InvalidInputError, match=r"Encounter.d_min.*1e\+\d+ \(an int\)"):
         Encounter(two_uavs(), bad)
 
 

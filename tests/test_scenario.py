@@ -137,6 +137,8 @@ def _edit(old: str, new: str) -> str:
     (_edit("responsibility = 2.0", "responsibilty = 2.0"), "uav[0]", "responsibilty"),
     (_edit("course_deg = 270", 'course_deg = "west"'), "uav[1].course_deg", "west"),
     (_edit("course_deg = 270", "course_deg = nan"), "uav[1].course_deg", "nan"),
+    (_edit("course_deg = 270", f"course_deg = {10 ** 400}"), "uav[1].course_deg", "1e+400 (an int)"),  # beyond floats
+    (_edit("d_min = { value = 500,", f"d_min = {{ value = 5{'0' * 400},"), "encounter.d_min.value", "5e+400"),
     (_edit('from = "A"', 'from = "Z"'), "uav[1].from", "Z"),
     (_edit('vehicle = "multirotor"', 'vehicle = "jumbo"'), "encounter.vehicle", "jumbo"),
     (_edit("can_change_speed = false", 'can_change_speed = "no"'), "uav[2].can_change_speed", "no"),
