@@ -25,6 +25,18 @@ def unit_vector(course_rad):
     return np.sin(course_rad), np.cos(course_rad)
 
 
+def _two_names(names: object) -> None:
+    """Refuse anything but two distinct non-empty strings (the names of a pair's UAVs)."""
+    if not isinstance(names, Sequence) or isinstance(names, str):
+        raise InvalidTypeError(f"names must be a pair of strings, got {names!r}")
+    if len(names) != 2:
+        raise InvalidInputError(f"names must be two distinct non-empty strings, got {len(names)}: {names!r}")
+    for i, name in enumerate(names):
+        _checks.text(f"names[{i}]", name)
+    if names[0] == names[1]:
+        raise InvalidInputError(f"names must be two distinct non-empty strings, got the duplicate {names!r}")
+
+
 @dataclass(frozen=True)
 class Pair:
     """Two UAVs in the paper's relative form.
@@ -254,9 +266,10 @@ class Encounter:
     @classmethod
     def from_pair(cls, pair: Pair, vehicle: Vehicle, names: tuple[str, str] = ("UAV1", "UAV2"),
                   hazards: tuple[CourseSector | KeepOutZone, ...] = ()) -> Encounter:
-        """UAV 1 at the origin, UAV 2 at the pair's bearing and distance."""
+        """UAV 1 at the origin, UAV 2 at the pair's bearing and distance; ``names`` two distinct non-empty strings."""
         if not isinstance(pair, Pair):
             raise InvalidTypeError(f"pair must be a Pair, got {pair!r}")
+        _two_names(names)
         bx, by = unit_vector(math.radians(pair.bearing_deg))
         return cls((UAV(names[0], 0.0, 0.0, pair.course1_deg, pair.speed1, vehicle),
                     UAV(names[1], pair.distance * float(bx), pair.distance * float(by),

@@ -525,6 +525,21 @@ def test_from_pair_names_hazards_and_validation():
         Encounter.from_pair(p, IDEAL, hazards=(CourseSector("UAV3", 0.0, 1.0),))
 
 
+@pytest.mark.parametrize(("names", "error", "pattern"), [
+    (("A",), InvalidInputError, r"names must be two distinct non-empty strings, got 1: \('A',\)"),
+    (("A", "B", "C"), InvalidInputError, r"names must be two .* got 3"),
+    ((), InvalidInputError, r"names must be two .* got 0"),
+    (("A", "A"), InvalidInputError, r"names must be two distinct .* duplicate \('A', 'A'\)"),
+    (("A", ""), InvalidTypeError, r"names\[1\] must be a non-empty string, got ''"),
+    ((3, "B"), InvalidTypeError, r"names\[0\] .* got 3"),
+    ("AB", InvalidTypeError, r"names must be a pair of strings, got 'AB'"),
+    (None, InvalidTypeError, r"names must be a pair of strings, got None"),
+])
+def test_from_pair_needs_two_distinct_names(names, error, pattern):
+    with pytest.raises(error, match=pattern):
+        Encounter.from_pair(Pair(**GOOD_PAIR), IDEAL, names=names)
+
+
 def test_from_pair_speed_outside_vehicle_range_names_uav():
     slow = Vehicle("slow", 0.0, 5.0, 10.0, 0.0, None, 1.0)
     with pytest.raises(InvalidInputError, match=r"UAV 'UAV1': speed"):
