@@ -18,6 +18,7 @@ from enum import Enum
 
 import numpy as np
 
+from . import _checks
 from .analytic import (course_bands, disturbance_matrix, nearest_safe_course_speed, nearest_safe_courses,
                        nearest_safe_speeds)
 from .analytic.cone import SAME_MOTION_TOL, CollisionCone, same_motion
@@ -340,7 +341,7 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
         An extra start, tried with the analytic ones; a Resolution's solution and multipliers warm-start
         the solver on its own discrete choice.
     qp_solver : str
-        The qpsolvers back-end of the SQP method.
+        The qpsolvers back-end of the SQP method (checked to be installed when the method is "sqp").
     keep_choice : bool
         Real-time re-planning: re-solve only the discrete choice of ``warm_start`` (a Resolution: its
         passing sides, braking modes and exit timing) from its solution. It keeps the previous sides
@@ -355,6 +356,10 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     if not isinstance(encounter, Encounter):
         raise InvalidTypeError(f"encounter must be an Encounter, got {encounter!r}")
     method = _method(method)
+    _checks.text("qp_solver", qp_solver)
+    if method is Method.SQP:  # (the only method that uses it; qpsolvers takes a while to import)
+        from .backends.sqp import installed_qp_solver
+        installed_qp_solver(qp_solver)
     weights = Weights() if weights is None else weights
     limits = Limits() if limits is None else limits
     for name, value, cls in (("weights", weights, Weights), ("limits", limits, Limits)):

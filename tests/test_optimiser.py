@@ -182,6 +182,22 @@ def test_bad_arguments_are_refused():
         Limits(max_course_change_deg=200)
 
 
+def _no_conflict():
+    """Two UAVs flying apart: solve returns at its first check, unless it refuses an argument before."""
+    return Encounter((UAV("A", 0, 0, 0, 10, IDEAL), UAV("B", 0, -5000, 180, 10, IDEAL)), 500.0)
+
+
+def test_qp_solver_is_checked_before_the_conflict_check():
+    import qpsolvers
+
+    with pytest.raises(InvalidInputError, match="qp_solver 'nonsense'") as info:
+        solve(_no_conflict(), method="sqp", qp_solver="nonsense")
+    assert all(repr(name) in str(info.value) for name in qpsolvers.available_solvers), info.value
+    for method in ("ipopt", "sqp", "sqpmethod"):
+        with pytest.raises(InvalidTypeError, match="qp_solver must be a non-empty string, got 3"):
+            solve(_no_conflict(), method=method, qp_solver=3)
+
+
 uav_states = st.tuples(st.floats(-5000, 5000), st.floats(-5000, 5000), st.floats(0, 360), st.floats(0, 30),
                        st.booleans(), st.booleans())
 

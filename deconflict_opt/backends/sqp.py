@@ -38,7 +38,8 @@ import numpy as np
 from scipy import sparse
 from scipy.linalg import null_space
 
-from ..errors import DeconflictError
+from .. import _checks
+from ..errors import DeconflictError, InvalidInputError
 from ..formulation import InstantaneousNLP
 from ..status import Status
 from . import BackendResult
@@ -94,6 +95,15 @@ def _qpsolvers():
     except ImportError as exc:  # pragma: no cover - a declared dependency
         raise DeconflictError("method='sqp' needs qpsolvers: pip install qpsolvers[osqp]") from exc
     return qpsolvers
+
+
+def installed_qp_solver(name: object) -> str:
+    """``name`` if it is a qpsolvers back-end installed here, else the library's error listing those that are."""
+    _checks.text("qp_solver", name)
+    available = _qpsolvers().available_solvers
+    if name not in available:
+        raise InvalidInputError(f"qp_solver {name!r} is not an installed qpsolvers back-end; available: {available}")
+    return name
 
 
 def _positive_definite(h: np.ndarray) -> np.ndarray:
@@ -222,9 +232,7 @@ class _Solve:
 
     def __init__(self, nlp, p, lbx, ubx, ubg, qp_solver: str, hessian0) -> None:
         self.qpsolvers = _qpsolvers()
-        if qp_solver not in self.qpsolvers.available_solvers:
-            raise DeconflictError(f"QP solver {qp_solver!r} is not installed; available: "
-                                  f"{self.qpsolvers.available_solvers}")
+        installed_qp_solver(qp_solver)
         self.nlp, self.p, self.lbx, self.ubx, self.ubg, self.qp_solver = nlp, p, lbx, ubx, ubg, qp_solver
         self.derivatives, self.first_order = nlp.derivatives, nlp.first_order  # first use builds: build time
         self.m = nlp.n_constraints
