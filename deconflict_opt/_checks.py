@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import sys
+from collections.abc import Mapping, Sequence
 from numbers import Real
 
 import numpy as np
@@ -71,3 +72,20 @@ def text(field: str, value: object) -> str:
     if not isinstance(value, str) or not value:
         raise InvalidTypeError(f"{field} must be a non-empty string, got {value!r}")
     return value
+
+
+def motions(field: str, value: object, names: Sequence[str]) -> dict[str, tuple[float, float]]:
+    """A mapping of UAV name to ``(course_deg, speed)``, checked: known names, finite courses and
+    speeds, speeds >= 0; returned with the numbers as floats."""
+    if not isinstance(value, Mapping):
+        raise InvalidTypeError(f"{field} must be a mapping of UAV name to (course_deg, speed), got {value!r}")
+    checked = {}
+    for name, motion in value.items():
+        if not isinstance(name, str) or name not in names:
+            raise InvalidInputError(f"{field}: no UAV named {name!r}; have {list(names)}")
+        where = f"{field}[{name!r}]"
+        if (isinstance(motion, (str, bytes)) or not isinstance(motion, (Sequence, np.ndarray))
+                or getattr(motion, "ndim", 1) != 1 or len(motion) != 2):
+            raise InvalidTypeError(f"{where} must be a pair (course_deg, speed), got {motion!r}")
+        checked[name] = (real(f"{where}: course_deg", motion[0]), non_negative(f"{where}: speed", motion[1]))
+    return checked

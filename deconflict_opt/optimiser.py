@@ -360,6 +360,8 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     if method is Method.SQP:  # (the only method that uses it; qpsolvers takes a while to import)
         from .backends.sqp import installed_qp_solver
         installed_qp_solver(qp_solver)
+    if warm_start is not None and not isinstance(warm_start, Resolution):
+        warm_start = _checks.motions("warm_start", warm_start, encounter.names)
     weights = Weights() if weights is None else weights
     limits = Limits() if limits is None else limits
     for name, value, cls in (("weights", weights, Weights), ("limits", limits, Limits)):

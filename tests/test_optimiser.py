@@ -198,6 +198,32 @@ def test_qp_solver_is_checked_before_the_conflict_check():
             solve(_no_conflict(), method=method, qp_solver=3)
 
 
+@pytest.mark.parametrize(("guess", "error", "pattern"), [
+    ({"UAV1": ("west", 5.0)}, InvalidTypeError, r"warm_start\['UAV1'\]: course_deg .* 'west'"),
+    ({"UAV1": (50.0, "fast")}, InvalidTypeError, r"warm_start\['UAV1'\]: speed .* 'fast'"),
+    ({"UAV1": (math.nan, 5.0)}, InvalidInputError, r"warm_start\['UAV1'\]: course_deg must be finite, got nan"),
+    ({"UAV2": (50.0, math.inf)}, InvalidInputError, r"warm_start\['UAV2'\]: speed must be finite, got inf"),
+    ({"UAV2": (50.0, -1.0)}, InvalidInputError, r"warm_start\['UAV2'\]: speed must be >= 0, got -1.0"),
+    ({"UAV1": (50.0,)}, InvalidTypeError, r"warm_start\['UAV1'\] must be a pair .* \(50.0,\)"),
+    ({"UAV1": "ab"}, InvalidTypeError, r"warm_start\['UAV1'\] must be a pair .* 'ab'"),
+    ({"UAV1": np.zeros((2, 2))}, InvalidTypeError, r"warm_start\['UAV1'\] must be a pair"),
+    ({"nobody": (50.0, 5.0)}, InvalidInputError, r"warm_start: no UAV named 'nobody'"),
+    ({0: (50.0, 5.0)}, InvalidInputError, r"warm_start: no UAV named 0"),
+    ([("UAV1", (50.0, 5.0))], InvalidTypeError, r"warm_start must be a mapping"),
+])
+def test_warm_start_entries_are_checked(guess, error, pattern):
+    with pytest.raises(error, match=pattern):
+        solve(_encounter(PAIRS[0]), warm_start=guess)
+
+
+def test_a_checked_warm_start_mapping_is_tried():
+    first = solve(_encounter(PAIRS[0]))
+    guess = {m.uav: (np.float64(m.course_deg), np.float32(m.speed)) for m in first.manoeuvres}
+    again = solve(_encounter(PAIRS[0]), warm_start=guess)
+    assert again.status is Status.OPTIMAL and any(a.label == "warm start" for a in again.alternatives)
+    assert again.objective == pytest.approx(first.objective, rel=1e-9)
+
+
 uav_states = st.tuples(st.floats(-5000, 5000), st.floats(-5000, 5000), st.floats(0, 360), st.floats(0, 30),
                        st.booleans(), st.booleans())
 
