@@ -19,7 +19,7 @@ from . import closest_search
 from .dynamic_formulation import UAV_PARAMETERS, DynamicStructure, dip_margin, dynamic_nlp_for
 from .dynamics import PASSIVE_FLOOR, SETTLE_LAGS, MotionKind, transient_duration
 from .errors import InvalidInputError
-from .formulation import SolveSetup, warm_choice
+from .formulation import SolveSetup, objective_scale, warm_choice
 from .options import Weights
 
 FEAS_TOL = 1e-9
@@ -177,7 +177,7 @@ class DynamicModel:
             finals.append(g[-len(rows["d"]):])
         rows["side_f"] = np.where(finals[0] <= finals[1], 1.0, -1.0)
         f0 = float(nlp.objective(x0, pack(rows)))
-        return SolveSetup(nlp, x0, pack(rows, f0 if f0 > 1e-12 else 1.0), lbx, ubx,
+        return SolveSetup(nlp, x0, pack(rows, objective_scale(f0, problem.objective_unit)), lbx, ubx,
                           (structure, windows, tuple(rows["side_f"]), exit_lag), laws, scale)
 
     def _entry_duration(self, theta, speed, laws) -> float:

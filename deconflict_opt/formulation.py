@@ -93,6 +93,22 @@ class SolveSetup:
     scale: np.ndarray | None = None
 
 
+OBJECTIVE_FLOOR = 1e-12
+"""A start's objective below this many times the weights' size is not used to scale the NLP (the programme
+itself, f = 0): :func:`objective_scale`."""
+
+
+def objective_scale(f0: float, unit: float) -> float:
+    """What the solvers divide the objective by: the start's objective ``f0``, or when that is (nearly)
+    zero, ``unit``, the weights' own size (a positive number proportional to them).
+
+    Both scale with the weights, so that multiplying every weight by a constant leaves the NLP the
+    solvers see unchanged: with a fixed fallback, tiny weights (1e-12) left f ~ 1e-14, below IPOPT's
+    tolerances, which stopped at once ("optimal", tens of times too costly).
+    """
+    return f0 if f0 > OBJECTIVE_FLOOR * unit else unit
+
+
 def warm_choice(previous: dict | None, structure) -> tuple | None:
     """The setup key (structure first) of a Resolution's warm data when it is of ``structure``, else None."""
     if previous is None or previous["key"][1][0] != structure:

@@ -28,7 +28,7 @@ from .encounter import Encounter
 from .errors import InvalidInputError, InvalidTypeError
 from .dynamic_problem import DynamicModel, needs_dynamics
 from .dynamics import PASSIVE_FLOOR
-from .formulation import Parameters, SolveSetup, Structure, nlp_for, warm_choice
+from .formulation import Parameters, SolveSetup, Structure, nlp_for, objective_scale, warm_choice
 from .options import Limits, Weights
 from .resolution import Alternative, Manoeuvre, PairSeparation, Resolution, SolverStats
 from .status import Status
@@ -52,8 +52,6 @@ one that found a cheaper optimum, from that one (campaign seed 629: IPOPT's firs
 its second the SQP's 0.475975)."""
 RESTART_GAIN = 1e-9
 """Relative drop of the best objective by which a round of restarts counts as having found a cheaper one."""
-OBJECTIVE_FLOOR = 1e-12
-"""Below this the start's objective is not used to scale the NLP (the programme itself, f = 0)."""
 
 
 class Method(str, Enum):
@@ -110,6 +108,9 @@ class _Problem:
         self.speed_lo, self.speed_hi = lo, hi
         self.windows = [self._course_windows(i) if u.can_turn else [] for i, u in enumerate(uavs)]
         self.dynamic = needs_dynamics(encounter)
+        # the weights' size, proportional to them, scales an NLP whose start costs nothing (time: dynamic only)
+        used = (weights.course, weights.speed) + ((weights.time,) if self.dynamic else ())
+        self.objective_unit = max(used) / float(r.min())
 
     def _course_windows(self, i: int) -> list[tuple[float, float]]:
         """Intervals of course change (rad) allowed to UAV i: within ±max change, outside hazard sectors.
@@ -554,7 +555,7 @@ class _Search:
         else:
             x0 = np.clip(nlp.decision(theta, speed), lbx, ubx)
             f0 = float(nlp.objective(x0, problem.parameters(sides)))
-            scale = f0 if f0 > OBJECTIVE_FLOOR else 1.0
+            scale = objective_scale(f0, problem.objective_unit)
         return SolveSetup(nlp, x0, problem.parameters(sides, scale), lbx, ubx, (problem.structure, windows))
 
     def read(self, setup: SolveSetup, x):

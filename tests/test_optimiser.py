@@ -13,6 +13,7 @@ from deconflict_opt import (UAV, CourseSector, Encounter, KeepOutZone, InvalidIn
                             Weights, solve)
 from deconflict_opt.analytic import nearest_safe_course_speed, nearest_safe_courses, nearest_safe_speeds
 from deconflict_opt.angles import wrap_pm180_deg
+from deconflict_opt.units import KNOT, NMI
 from independent import random_pairs
 from validation import circle
 
@@ -222,6 +223,33 @@ def test_a_checked_warm_start_mapping_is_tried():
     again = solve(_encounter(PAIRS[0]), warm_start=guess)
     assert again.status is Status.OPTIMAL and any(a.label == "warm start" for a in again.alternatives)
     assert again.objective == pytest.approx(first.objective, rel=1e-9)
+
+
+FIG7 = Pair(90, 3 * NMI, 45, 15 * KNOT, 315, 20 * KNOT, NMI)
+TINY = 1e-12  # a common weight factor far below the old fixed objective floor (1e-12 absolute)
+
+
+def _scaled_objectives(enc, method, factor=TINY):
+    """The optimum's objective with the default weights and with them all times ``factor``, the latter
+    over ``factor``."""
+    one, tiny = (solve(enc, method=method, weights=Weights(course=c, speed=c, time=c * Weights().time))
+                 for c in (1.0, factor))
+    assert one.status is Status.OPTIMAL and tiny.status is Status.OPTIMAL, (one.reason, tiny.reason)
+    return one.objective, tiny.objective / factor
+
+
+@pytest.mark.parametrize("method", ["ipopt", "sqp", "sqpmethod"])
+def test_the_optimum_scales_with_a_common_weight_factor(method):
+    # the objective is linear in a common factor of the weights: so is its minimum (IPOPT stopped at
+    # once, 'optimal' and dozens of times too costly, when tiny weights left the NLP unscaled)
+    one, tiny = _scaled_objectives(Encounter.from_pair(FIG7, IDEAL), method)
+    assert tiny == pytest.approx(one, rel=1e-6)
+
+
+def test_the_dynamic_optimum_scales_with_a_common_weight_factor():
+    # (at 1e-12 some of the dynamic starts still cost more than the old floor; at 1e-15 none: 3.3x too costly)
+    one, tiny = _scaled_objectives(Encounter.from_pair(FIG7, Vehicle.load("paper")), "ipopt", factor=1e-15)
+    assert tiny == pytest.approx(one, rel=1e-6)
 
 
 uav_states = st.tuples(st.floats(-5000, 5000), st.floats(-5000, 5000), st.floats(0, 360), st.floats(0, 30),
