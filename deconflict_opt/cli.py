@@ -75,12 +75,13 @@ def _solve_report(scenario, res, check) -> str:
              f"{'UAV':<8}{'course (deg)':>26}{'speed (kn)':>18}{'turn at':>9}{'brake at':>9}{'braking':>9}"
              f"{'return at':>11}{'time loss':>11}{'offset':>10}"]
     for u, m in zip(enc.uavs, res.manoeuvres):
-        course = f"{u.course_deg:.2f} → {m.course_deg:.2f} ({m.course_change_deg:+.2f})"
+        # ("z": a value that rounds to zero prints unsigned, as a plan's -3e-29 m offset of a UAV that does not turn)
+        course = f"{u.course_deg:.2f} → {m.course_deg:.2f} ({m.course_change_deg:+z.2f})"
         speed = f"{u.speed / KNOT:.2f} → {m.speed / KNOT:.2f}"
-        ret = "-" if math.isinf(m.return_time) else f"{m.return_time:.1f} s"
-        lines.append(f"{u.name:<8}{course:>26}{speed:>18}{m.turn_onset:>7.1f} s{m.brake_onset:>7.1f} s"
-                     f"{m.braking:>9}{ret:>11}{res.time_loss.get(u.name, 0.0):>9.2f} s"
-                     f"{res.offset.get(u.name, 0.0):>8.1f} m")
+        ret = "-" if math.isinf(m.return_time) else f"{m.return_time:z.1f} s"
+        lines.append(f"{u.name:<8}{course:>26}{speed:>18}{m.turn_onset:>z7.1f} s{m.brake_onset:>z7.1f} s"
+                     f"{m.braking:>9}{ret:>11}{res.time_loss.get(u.name, 0.0):>z9.2f} s"
+                     f"{res.offset.get(u.name, 0.0):>z8.1f} m")
     flown = {(s.first, s.second): s for s in check.separations}
     lines += ["", f"{'pair':<16}{'planned min (mi)':>17}{'at (s)':>9}{'flown min (mi)':>16}{'permitted':>11}"]
     for s in res.separations:

@@ -30,7 +30,7 @@ from .dynamic_problem import DynamicModel, needs_dynamics
 from .dynamics import PASSIVE_FLOOR
 from .formulation import Parameters, SolveSetup, Structure, nlp_for, objective_scale, warm_choice
 from .options import Limits, Weights
-from .resolution import Alternative, Manoeuvre, PairSeparation, Resolution, SolverStats
+from .resolution import Alternative, Manoeuvre, PairSeparation, Resolution, SolverStats, speed_unchanged
 from .status import Status
 
 
@@ -307,7 +307,7 @@ def _resolution(problem, status, reason, k, speed, objective, stats, alternative
     d, t = problem.separations(k, speed)
     manoeuvres = []
     for i, u in enumerate(enc.uavs):
-        changed = abs(speed[i] - u.speed) > 1e-12 * max(1.0, u.speed)
+        changed = not speed_unchanged(float(speed[i]), u.speed)
         course = u.course_deg if k[i] == problem.course0[i] else float(math.degrees(k[i]) % 360.0)
         manoeuvres.append(Manoeuvre(u.name, course, float(speed[i]), 0.0, 0.0, "instant" if changed else "none",
                                     math.inf, float(wrap_pm180_deg(course - u.course_deg))))

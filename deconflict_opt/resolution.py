@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
@@ -20,6 +20,18 @@ VERIFY_RTOL_DYNAMIC = 1e-6
 quadrature and settling cut-off, the simulation's integration tolerance)."""
 VERIFY_SAMPLES = 4001
 """Samples per pair over its closest-approach window before the local polish."""
+SPEED_RTOL = 1e-12
+"""A commanded speed within this (relative, of at least 1 m/s) of the programme speed is no speed change."""
+
+
+def speed_unchanged(speed: float, programme: float) -> bool:
+    """Whether a commanded speed is the programme speed (to rounding): no braking mode then."""
+    return abs(speed - programme) <= SPEED_RTOL * max(1.0, programme)
+
+
+def _unsigned(x: float) -> float:
+    """``x`` with a negative zero made positive (-0.0 + 0.0 is 0.0): "-0.00" in a table means nothing."""
+    return x + 0.0
 
 
 @dataclass(frozen=True)
@@ -51,6 +63,19 @@ class Manoeuvre:
     braking: str
     return_time: float
     course_change_deg: float
+
+    def __post_init__(self) -> None:
+        for name in ("course_deg", "speed", "turn_onset", "brake_onset", "return_time", "course_change_deg"):
+            object.__setattr__(self, name, _unsigned(getattr(self, name)))
+
+    def holding_speed(self, programme_speed: float) -> Manoeuvre:
+        """This manoeuvre, without a braking mode (and onset) when its speed is the programme speed.
+
+        (The dynamic model can end on a braking law whose speed stays at the programme's: its bound.)
+        """
+        if self.braking == "none" or not speed_unchanged(self.speed, programme_speed):
+            return self
+        return replace(self, braking="none", brake_onset=0.0)
 
 
 @dataclass(frozen=True)
@@ -165,6 +190,13 @@ class Resolution:
     warm: dict = field(default_factory=dict, repr=False, compare=False)
     offset: Mapping[str, float] = field(default_factory=dict)
     dynamic: bool = False
+
+    def __post_init__(self) -> None:
+        # normalised here, where every solver's answer passes, so that the objects, tables and JSON agree
+        object.__setattr__(self, "manoeuvres", tuple(m.holding_speed(u.speed)
+                                                     for m, u in zip(self.manoeuvres, self.encounter.uavs)))
+        for name in ("time_loss", "offset"):
+            object.__setattr__(self, name, {k: _unsigned(v) for k, v in getattr(self, name).items()})
 
     def manoeuvre(self, uav: str) -> Manoeuvre:
         """The manoeuvre of one UAV, by name."""

@@ -178,3 +178,13 @@ def test_json_of_an_infeasible_encounter_with_a_zone(tmp_path, capsys):
     assert out["status"] == "infeasible" and not out["verified"]
     assert [(z["uav"], z["zone"]) for z in out["zones"]] == [("A", "tower"), ("B", "tower"), ("C", "tower")]
     assert all(m["return_time"] is None for m in out["manoeuvres"])  # instantaneous: held for ever
+
+
+def test_a_uav_that_keeps_its_speed_shows_no_braking_and_no_negative_zero(capsys):
+    # Figure 9: UAV2's dynamic optimum ends on a braking law at its programme speed, with a time loss and
+    # offset of -0.0 (and UAV1's offset -3e-29 m): they printed "active", "-0.00 s" and "-0.0 m"
+    assert main(["solve", str(EXAMPLES_DIR / "fig9.toml")]) == 0
+    out = capsys.readouterr().out
+    rows = {line.split()[0]: line for line in out.splitlines() if line.startswith("UAV")}
+    assert "22.00 → 22.00" in rows["UAV2"] and " none " in rows["UAV2"], rows["UAV2"]
+    assert "-0.0" not in out, out
