@@ -18,6 +18,7 @@ from enum import Enum
 
 import numpy as np
 
+from . import _checks
 from .analytic import (course_bands, disturbance_matrix, nearest_safe_course_speed, nearest_safe_courses,
                        nearest_safe_speeds)
 from .analytic.cone import SAME_MOTION_TOL, CollisionCone, same_motion
@@ -27,9 +28,9 @@ from .encounter import Encounter
 from .errors import InvalidInputError, InvalidTypeError
 from .dynamic_problem import DynamicModel, needs_dynamics
 from .dynamics import PASSIVE_FLOOR
-from .formulation import Parameters, SolveSetup, Structure, nlp_for, warm_choice
+from .formulation import Parameters, SolveSetup, Structure, nlp_for, objective_scale, warm_choice
 from .options import Limits, Weights
-from .resolution import Alternative, Manoeuvre, PairSeparation, Resolution, SolverStats
+from .resolution import Alternative, Manoeuvre, PairSeparation, Resolution, SolverStats, speed_unchanged
 from .status import Status
 
 
@@ -58,8 +59,6 @@ RESTART_GAIN = 1e-9
 NEIGHBOUR_ROUNDS = 4
 """Rounds of the search over the discrete choices next to the best answer's (:meth:`_DynamicSearch.neighbour_round`):
 another round follows one that found a cheaper optimum, from that one."""
-OBJECTIVE_FLOOR = 1e-12
-"""Below this the start's objective is not used to scale the NLP (the programme itself, f = 0)."""
 
 
 class Method(str, Enum):
@@ -116,6 +115,9 @@ class _Problem:
         self.speed_lo, self.speed_hi = lo, hi
         self.windows = [self._course_windows(i) if u.can_turn else [] for i, u in enumerate(uavs)]
         self.dynamic = needs_dynamics(encounter)
+        # the weights' size, proportional to them, scales an NLP whose start costs nothing (time: dynamic only)
+        used = (weights.course, weights.speed) + ((weights.time,) if self.dynamic else ())
+        self.objective_unit = max(used) / float(r.min())
 
     def _course_windows(self, i: int) -> list[tuple[float, float]]:
         """Intervals of course change (rad) allowed to UAV i: within ±max change, outside hazard sectors.
@@ -312,7 +314,7 @@ def _resolution(problem, status, reason, k, speed, objective, stats, alternative
     d, t = problem.separations(k, speed)
     manoeuvres = []
     for i, u in enumerate(enc.uavs):
-        changed = abs(speed[i] - u.speed) > 1e-12 * max(1.0, u.speed)
+        changed = not speed_unchanged(float(speed[i]), u.speed)
         course = u.course_deg if k[i] == problem.course0[i] else float(math.degrees(k[i]) % 360.0)
         manoeuvres.append(Manoeuvre(u.name, course, float(speed[i]), 0.0, 0.0, "instant" if changed else "none",
                                     math.inf, float(wrap_pm180_deg(course - u.course_deg))))
@@ -347,7 +349,7 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
         An extra start, tried with the analytic ones; a Resolution's solution and multipliers warm-start
         the solver on its own discrete choice.
     qp_solver : str
-        The qpsolvers back-end of the SQP method.
+        The qpsolvers back-end of the SQP method (checked to be installed when the method is "sqp").
     keep_choice : bool
         Real-time re-planning: re-solve only the discrete choice of ``warm_start`` (a Resolution: its
         passing sides, braking modes and exit timing) from its solution. It keeps the previous sides
@@ -362,6 +364,12 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     if not isinstance(encounter, Encounter):
         raise InvalidTypeError(f"encounter must be an Encounter, got {encounter!r}")
     method = _method(method)
+    _checks.text("qp_solver", qp_solver)
+    if method is Method.SQP:  # (the only method that uses it; qpsolvers takes a while to import)
+        from .backends.sqp import installed_qp_solver
+        installed_qp_solver(qp_solver)
+    if warm_start is not None and not isinstance(warm_start, Resolution):
+        warm_start = _checks.motions("warm_start", warm_start, encounter.names)
     weights = Weights() if weights is None else weights
     limits = Limits() if limits is None else limits
     for name, value, cls in (("weights", weights, Weights), ("limits", limits, Limits)):
@@ -554,7 +562,7 @@ class _Search:
         else:
             x0 = np.clip(nlp.decision(theta, speed), lbx, ubx)
             f0 = float(nlp.objective(x0, problem.parameters(sides)))
-            scale = f0 if f0 > OBJECTIVE_FLOOR else 1.0
+            scale = objective_scale(f0, problem.objective_unit)
         return SolveSetup(nlp, x0, problem.parameters(sides, scale), lbx, ubx, (problem.structure, windows))
 
     def read(self, setup: SolveSetup, x):

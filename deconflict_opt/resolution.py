@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
 
 from .angles import arcs_contain
-from .encounter import Encounter
+from .encounter import UAV, Encounter
 from .status import Status
 
 VERIFY_RTOL = 1e-9
@@ -20,6 +20,18 @@ VERIFY_RTOL_DYNAMIC = 1e-6
 quadrature and settling cut-off, the simulation's integration tolerance)."""
 VERIFY_SAMPLES = 4001
 """Samples per pair over its closest-approach window before the local polish."""
+SPEED_RTOL = 1e-12
+"""A commanded speed within this (relative, of at least 1 m/s) of the programme speed is no speed change."""
+
+
+def speed_unchanged(speed: float, programme: float) -> bool:
+    """Whether a commanded speed is the programme speed (to rounding): no braking mode then."""
+    return abs(speed - programme) <= SPEED_RTOL * max(1.0, programme)
+
+
+def _unsigned(x: float) -> float:
+    """``x`` with a negative zero made positive (-0.0 + 0.0 is 0.0): "-0.00" in a table means nothing."""
+    return x + 0.0
 
 
 @dataclass(frozen=True)
@@ -51,6 +63,19 @@ class Manoeuvre:
     braking: str
     return_time: float
     course_change_deg: float
+
+    def __post_init__(self) -> None:
+        for name in ("course_deg", "speed", "turn_onset", "brake_onset", "return_time", "course_change_deg"):
+            object.__setattr__(self, name, _unsigned(getattr(self, name)))
+
+    def holding_speed(self, programme_speed: float) -> Manoeuvre:
+        """This manoeuvre, without a braking mode (and onset) when its speed is the programme speed.
+
+        (The dynamic model can end on a braking law whose speed stays at the programme's: its bound.)
+        """
+        if self.braking == "none" or not speed_unchanged(self.speed, programme_speed):
+            return self
+        return replace(self, braking="none", brake_onset=0.0)
 
 
 @dataclass(frozen=True)
@@ -166,6 +191,13 @@ class Resolution:
     offset: Mapping[str, float] = field(default_factory=dict)
     dynamic: bool = False
 
+    def __post_init__(self) -> None:
+        # normalised here, where every solver's answer passes, so that the objects, tables and JSON agree
+        object.__setattr__(self, "manoeuvres", tuple(m.holding_speed(u.speed)
+                                                     for m, u in zip(self.manoeuvres, self.encounter.uavs)))
+        for name in ("time_loss", "offset"):
+            object.__setattr__(self, name, {k: _unsigned(v) for k, v in getattr(self, name).items()})
+
     def manoeuvre(self, uav: str) -> Manoeuvre:
         """The manoeuvre of one UAV, by name."""
         return self.manoeuvres[self.encounter.index(uav)]
@@ -233,23 +265,30 @@ class Resolution:
                 if d < zone.radius * (1.0 - self._rtol):
                     violations.append(f"{u.name}: {d:.6g} m from the centre of keep-out zone {zone.name} "
                                       f"(radius {zone.radius:.6g} m)")
-        for m, u in zip(self.manoeuvres, self.encounter.uavs):
-            if m.course_change_deg != 0.0 and not u.can_turn:
-                violations.append(f"{m.uav}: turns by {m.course_change_deg:.6g}° but may not turn")
-            if m.speed != u.speed and not u.can_change_speed:
-                violations.append(f"{m.uav}: speed {m.speed:.6g} m/s but may not change speed")
-        for m, (lo, hi) in zip(self.manoeuvres, self.speed_bounds):
-            if not lo * (1 - 1e-12) <= m.speed <= hi * (1 + 1e-12):
-                violations.append(f"{m.uav}: speed {m.speed:.6g} m/s outside [{lo:.6g}, {hi:.6g}]")
+        for m, u, bounds in zip(self.manoeuvres, self.encounter.uavs, self.speed_bounds):
+            violations += self._limit_violations(m, u, bounds)
         if self.dynamic:
             violations += self._flown_speed_violations()
-            forbidden = self.encounter.forbidden_courses(m.uav)
-            if m.course_change_deg != 0.0 and arcs_contain(forbidden, m.course_deg, tol_deg=-1e-9):
-                violations.append(f"{m.uav}: course {m.course_deg:.6g}° inside a forbidden sector {forbidden}")
-            if abs(m.course_change_deg) > self.max_course_change_deg + 1e-9:
-                violations.append(f"{m.uav}: course change {m.course_change_deg:.6g}° beyond "
-                                  f"±{self.max_course_change_deg:.6g}°")
         return Verification(not violations, tuple(seps), tuple(violations))
+
+    def _limit_violations(self, m: Manoeuvre, u: UAV, bounds: tuple[float, float]) -> list[str]:
+        """The limits one UAV's commands break: what it may do, its speed range, hazard sectors and the
+        largest course change."""
+        out = []
+        if m.course_change_deg != 0.0 and not u.can_turn:
+            out.append(f"{m.uav}: turns by {m.course_change_deg:.6g}° but may not turn")
+        if m.speed != u.speed and not u.can_change_speed:
+            out.append(f"{m.uav}: speed {m.speed:.6g} m/s but may not change speed")
+        lo, hi = bounds
+        if not lo * (1 - 1e-12) <= m.speed <= hi * (1 + 1e-12):
+            out.append(f"{m.uav}: speed {m.speed:.6g} m/s outside [{lo:.6g}, {hi:.6g}]")
+        forbidden = self.encounter.forbidden_courses(m.uav)
+        if m.course_change_deg != 0.0 and arcs_contain(forbidden, m.course_deg, tol_deg=-1e-9):
+            out.append(f"{m.uav}: course {m.course_deg:.6g}° inside a forbidden sector {forbidden}")
+        if abs(m.course_change_deg) > self.max_course_change_deg + 1e-9:
+            out.append(f"{m.uav}: course change {m.course_change_deg:.6g}° beyond "
+                       f"±{self.max_course_change_deg:.6g}°")
+        return out
 
     @staticmethod
     def _closest_sampled(dist, horizon: float) -> tuple[float, float]:

@@ -127,6 +127,18 @@ def test_pair_rejects_negative_distance_and_speeds(field, bad):
     assert repr(bad) in str(info.value)
 
 
+HUGE_INTS = [pytest.param(10 ** 400, id="1e400"), pytest.param(-(10 ** 400), id="-1e400"),
+             pytest.param(10 ** 5000, id="1e5000")]
+"""Integers beyond the largest float (the last one beyond what Python will even print: hence the ids)."""
+
+
+@pytest.mark.parametrize("field", PAIR_FIELDS)
+@pytest.mark.parametrize("bad", HUGE_INTS)
+def test_pair_rejects_integers_beyond_the_floats(field, bad):
+    with pytest.raises(InvalidInputError, match=rf"Pair.{field}.*got -?1e\+\d+ \(an int\)"):
+        Pair(**{**GOOD_PAIR, field: bad})
+
+
 @pytest.mark.parametrize("bad", [0.0, -0.0, -5.0])
 def test_pair_rejects_non_positive_d_min(bad):
     with pytest.raises(InvalidInputError, match=r"Pair.d_min.*> 0"):
@@ -319,6 +331,13 @@ def test_uav_validation(kwargs, error, pattern):
         uav(**kwargs)
 
 
+@pytest.mark.parametrize("field", ["x", "y", "course_deg", "speed"])
+@pytest.mark.parametrize("bad", HUGE_INTS)
+def test_uav_rejects_integers_beyond_the_floats(field, bad):
+    with pytest.raises(InvalidInputError, match=rf"UAV 'A': {field}.*1e\+\d+ \(an int\)"):
+        uav(**{field: bad})
+
+
 def test_uav_flags():
     u = uav(can_turn=False, can_change_speed=False)
     assert u.can_turn is False and u.can_change_speed is False
@@ -418,6 +437,12 @@ def test_encounter_rejects_bad_d_min(bad, error):
         Encounter(two_uavs(), bad)
 
 
+@pytest.mark.parametrize("bad", HUGE_INTS)
+def test_encounter_rejects_a_d_min_beyond_the_floats(bad):
+    with pytest.raises(InvalidInputError, match=r"Encounter.d_min.*1e\+\d+ \(an int\)"):
+        Encounter(two_uavs(), bad)
+
+
 @pytest.mark.parametrize("hazards", [("A", 0.0, 10.0), [(("A", 0.0, 10.0))], [Pair(**GOOD_PAIR)]])
 def test_encounter_rejects_wrong_hazard_types(hazards):
     with pytest.raises(InvalidTypeError, match=r"Encounter.hazards\[0\]"):
@@ -498,6 +523,21 @@ def test_from_pair_names_hazards_and_validation():
         Encounter.from_pair(p, IDEAL, names=("X", "X"))
     with pytest.raises(InvalidInputError, match=r"hazards\[0\].uav"):
         Encounter.from_pair(p, IDEAL, hazards=(CourseSector("UAV3", 0.0, 1.0),))
+
+
+@pytest.mark.parametrize(("names", "error", "pattern"), [
+    (("A",), InvalidInputError, r"names must be two distinct non-empty strings, got 1: \('A',\)"),
+    (("A", "B", "C"), InvalidInputError, r"names must be two .* got 3"),
+    ((), InvalidInputError, r"names must be two .* got 0"),
+    (("A", "A"), InvalidInputError, r"names must be two distinct .* duplicate \('A', 'A'\)"),
+    (("A", ""), InvalidTypeError, r"names\[1\] must be a non-empty string, got ''"),
+    ((3, "B"), InvalidTypeError, r"names\[0\] .* got 3"),
+    ("AB", InvalidTypeError, r"names must be a pair of strings, got 'AB'"),
+    (None, InvalidTypeError, r"names must be a pair of strings, got None"),
+])
+def test_from_pair_needs_two_distinct_names(names, error, pattern):
+    with pytest.raises(error, match=pattern):
+        Encounter.from_pair(Pair(**GOOD_PAIR), IDEAL, names=names)
 
 
 def test_from_pair_speed_outside_vehicle_range_names_uav():

@@ -13,6 +13,7 @@ from deconflict_opt import (UAV, CourseSector, Encounter, KeepOutZone, InvalidIn
                             Weights, solve)
 from deconflict_opt.analytic import nearest_safe_course_speed, nearest_safe_courses, nearest_safe_speeds
 from deconflict_opt.angles import wrap_pm180_deg
+from deconflict_opt.units import KNOT, NMI
 from independent import random_pairs
 from validation import circle
 
@@ -180,6 +181,75 @@ def test_bad_arguments_are_refused():
         solve(PAIRS[0])
     with pytest.raises(InvalidInputError, match="max_course_change_deg"):
         Limits(max_course_change_deg=200)
+
+
+def _no_conflict():
+    """Two UAVs flying apart: solve returns at its first check, unless it refuses an argument before."""
+    return Encounter((UAV("A", 0, 0, 0, 10, IDEAL), UAV("B", 0, -5000, 180, 10, IDEAL)), 500.0)
+
+
+def test_qp_solver_is_checked_before_the_conflict_check():
+    import qpsolvers
+
+    with pytest.raises(InvalidInputError, match="qp_solver 'nonsense'") as info:
+        solve(_no_conflict(), method="sqp", qp_solver="nonsense")
+    assert all(repr(name) in str(info.value) for name in qpsolvers.available_solvers), info.value
+    for method in ("ipopt", "sqp", "sqpmethod"):
+        with pytest.raises(InvalidTypeError, match="qp_solver must be a non-empty string, got 3"):
+            solve(_no_conflict(), method=method, qp_solver=3)
+
+
+@pytest.mark.parametrize(("guess", "error", "pattern"), [
+    ({"UAV1": ("west", 5.0)}, InvalidTypeError, r"warm_start\['UAV1'\]: course_deg .* 'west'"),
+    ({"UAV1": (50.0, "fast")}, InvalidTypeError, r"warm_start\['UAV1'\]: speed .* 'fast'"),
+    ({"UAV1": (math.nan, 5.0)}, InvalidInputError, r"warm_start\['UAV1'\]: course_deg must be finite, got nan"),
+    ({"UAV2": (50.0, math.inf)}, InvalidInputError, r"warm_start\['UAV2'\]: speed must be finite, got inf"),
+    ({"UAV2": (50.0, -1.0)}, InvalidInputError, r"warm_start\['UAV2'\]: speed must be >= 0, got -1.0"),
+    ({"UAV1": (50.0,)}, InvalidTypeError, r"warm_start\['UAV1'\] must be a pair .* \(50.0,\)"),
+    ({"UAV1": "ab"}, InvalidTypeError, r"warm_start\['UAV1'\] must be a pair .* 'ab'"),
+    ({"UAV1": np.zeros((2, 2))}, InvalidTypeError, r"warm_start\['UAV1'\] must be a pair"),
+    ({"nobody": (50.0, 5.0)}, InvalidInputError, r"warm_start: no UAV named 'nobody'"),
+    ({0: (50.0, 5.0)}, InvalidInputError, r"warm_start: no UAV named 0"),
+    ([("UAV1", (50.0, 5.0))], InvalidTypeError, r"warm_start must be a mapping"),
+])
+def test_warm_start_entries_are_checked(guess, error, pattern):
+    with pytest.raises(error, match=pattern):
+        solve(_encounter(PAIRS[0]), warm_start=guess)
+
+
+def test_a_checked_warm_start_mapping_is_tried():
+    first = solve(_encounter(PAIRS[0]))
+    guess = {m.uav: (np.float64(m.course_deg), np.float32(m.speed)) for m in first.manoeuvres}
+    again = solve(_encounter(PAIRS[0]), warm_start=guess)
+    assert again.status is Status.OPTIMAL and any(a.label == "warm start" for a in again.alternatives)
+    assert again.objective == pytest.approx(first.objective, rel=1e-9)
+
+
+FIG7 = Pair(90, 3 * NMI, 45, 15 * KNOT, 315, 20 * KNOT, NMI)
+TINY = 1e-12  # a common weight factor far below the old fixed objective floor (1e-12 absolute)
+
+
+def _scaled_objectives(enc, method, factor=TINY):
+    """The optimum's objective with the default weights and with them all times ``factor``, the latter
+    over ``factor``."""
+    one, tiny = (solve(enc, method=method, weights=Weights(course=c, speed=c, time=c * Weights().time))
+                 for c in (1.0, factor))
+    assert one.status is Status.OPTIMAL and tiny.status is Status.OPTIMAL, (one.reason, tiny.reason)
+    return one.objective, tiny.objective / factor
+
+
+@pytest.mark.parametrize("method", ["ipopt", "sqp", "sqpmethod"])
+def test_the_optimum_scales_with_a_common_weight_factor(method):
+    # the objective is linear in a common factor of the weights: so is its minimum (IPOPT stopped at
+    # once, 'optimal' and dozens of times too costly, when tiny weights left the NLP unscaled)
+    one, tiny = _scaled_objectives(Encounter.from_pair(FIG7, IDEAL), method)
+    assert tiny == pytest.approx(one, rel=1e-6)
+
+
+def test_the_dynamic_optimum_scales_with_a_common_weight_factor():
+    # (at 1e-12 some of the dynamic starts still cost more than the old floor; at 1e-15 none: 3.3x too costly)
+    one, tiny = _scaled_objectives(Encounter.from_pair(FIG7, Vehicle.load("paper")), "ipopt", factor=1e-15)
+    assert tiny == pytest.approx(one, rel=1e-6)
 
 
 uav_states = st.tuples(st.floats(-5000, 5000), st.floats(-5000, 5000), st.floats(0, 360), st.floats(0, 30),
