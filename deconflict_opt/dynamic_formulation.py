@@ -51,6 +51,8 @@ WINDOW_NUDGE = 1e-8
 """Weight of the windows' scaled lengths in what the solvers minimise (they are flat directions)."""
 SAMPLES = 12
 """Sample intervals per transient window."""
+PHASES = ("entry", "exit")
+"""The transient windows, each with its closest-approach search (:attr:`DynamicNLP.searches`)."""
 
 
 @dataclass(frozen=True)
@@ -161,14 +163,19 @@ class DynamicNLP(CompiledNLP):
         anchors = [_anchor_vector(motions[i], phase) for i in range(n) for phase in ("entry", "exit")]
         report.append(ca.vertcat(*anchors))
         centres = [ca.vertcat(row["zx"], row["zy"]) for row in row_par]
-        self.searches = {phase: self._search(motions, par, phase, x, p, [a.numel() for a in anchors], rows, centres)
-                         for phase in ("entry", "exit")}
+        searches = {f"search_{phase}": self._search(motions, par, phase, x, p, [a.numel() for a in anchors], rows,
+                                                    centres).function for phase in PHASES}
         # windows no longer than needed: a nudge of 1e-8 (the solvers see f ~ 1) on their scaled lengths
-        self._compile(x, p, f, p[-1], g, self.regularisation(x))
-        self.report = Buffered(ca.Function("report", [x, p], report + [g], ["x", "p"],
-                                           ["time_loss", "offset", "entry_end", "exit_end", "evasion_start",
-                                            "evasion_velocity", "closest_distance", "closest_time",
-                                            "sample_distance", "sample_time", "anchors", "g"]))
+        self._compile(x, p, f, p[-1], g, self.regularisation(x), **searches,
+                      report=ca.Function("report", [x, p], report + [g], ["x", "p"],
+                                         ["time_loss", "offset", "entry_end", "exit_end", "evasion_start",
+                                          "evasion_velocity", "closest_distance", "closest_time",
+                                          "sample_distance", "sample_time", "anchors", "g"]))
+
+    def _adopt(self, functions: dict[str, ca.Function]) -> None:
+        super()._adopt(functions)
+        self.report = Buffered(functions["report"])
+        self.searches = {phase: Buffered(functions[f"search_{phase}"]) for phase in PHASES}
 
     def regularisation(self, x):
         """The windows' nudge (their scaled lengths; numbers or CasADi)."""

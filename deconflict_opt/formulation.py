@@ -25,6 +25,8 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
+from . import nlp_cache
+
 
 class SeparationRows:
     """The separation constraints of a structure of ``n`` UAVs and ``zones`` keep-out zones (both models)."""
@@ -166,36 +168,106 @@ def _dense_layout(sparsity: ca.Sparsity):
     return sparsity.shape, np.array(rows, dtype=int) * sparsity.size2() + np.array(cols, dtype=int)
 
 
-def _built_lazily(method):
-    """A cached property of a :class:`CompiledNLP` whose first evaluation (a solver or derivative
-    build) is timed into ``lazy_build_time``, so that solves can report it as build, not solve, time."""
-    @functools.wraps(method)
-    def timed(self):
-        start = time.perf_counter()
-        value = method(self)
-        self.lazy_build_time += time.perf_counter() - start
-        return value
-    return cached_property(timed)
+def _built_lazily(buffered: bool = False, stored: bool = False):
+    """A cached property of a :class:`CompiledNLP` from a method building a CasADi Function (a solver or
+    derivatives). Its first evaluation is timed into ``lazy_build_time``, so that solves can report it as
+    build, not solve, time; ``buffered`` wraps the Function in :class:`Buffered`; ``stored`` keeps it in
+    the NLP's cache entry (loaded from there when an earlier process built it)."""
+    def decorate(method):
+        @functools.wraps(method)
+        def timed(self):
+            start = time.perf_counter()
+            build = functools.partial(method, self)
+            function = self._artefact(method.__name__.lstrip("_"), build) if stored else build()
+            self.lazy_build_time += time.perf_counter() - start
+            return Buffered(function) if buffered else function
+        return cached_property(timed)
+    return decorate
 
 
 class CompiledNLP:
     """An NLP ``min f(x, p) s.t. g(x, p) <= 0, lbx <= x <= ubx`` as compiled CasADi functions, with the
     solvers built on it once (IPOPT cold and warm, CasADi's sqpmethod) and the exact derivatives used
-    by the SQP back-end. Subclasses build the expressions and call :meth:`_compile`."""
+    by the SQP back-end. Subclasses build the expressions and call :meth:`_compile`; :meth:`cached`
+    loads them instead when an earlier process stored them (:mod:`.nlp_cache`)."""
 
     lazy_build_time = 0.0
-    """Seconds spent building the solvers and derivatives, each on its first use."""
+    """Seconds spent building (or loading) the solvers and derivatives, each on its first use."""
+    store: nlp_cache.Entry | None = None
+    """Where this NLP's Functions are kept across processes (None: nowhere)."""
+    EAGER = "graphs"
+    """The cache bundle of the Functions built with the NLP (:attr:`functions`)."""
 
-    def _compile(self, x, p, f, scale, g, regularisation=0.0) -> None:
+    @classmethod
+    def cached(cls, structure) -> CompiledNLP:
+        """The NLP of a structure loaded from the cache, else built (and stored there)."""
+        store = nlp_cache.entry(structure, cls)
+        nlp = cls._loaded(structure, store.load(cls.EAGER)) if store else None
+        if nlp is None:
+            nlp = cls(structure)
+            if store:
+                store.save(cls.EAGER, nlp.functions)
+        nlp.store = store
+        return nlp
+
+    @classmethod
+    def _loaded(cls, structure, functions: dict[str, ca.Function] | None) -> CompiledNLP | None:
+        """The NLP from its stored Functions, without the Python graph build; None when some are missing."""
+        if functions is None:
+            return None
+        nlp = cls.__new__(cls)
+        nlp.structure = structure
+        try:
+            nlp._adopt(functions)
+        except KeyError:
+            return None
+        return nlp
+
+    def _compile(self, x, p, f, scale, g, regularisation=0.0, **functions: ca.Function) -> None:
+        """Compile the expressions; ``functions``: a subclass's other Functions of (x, p, ...)."""
         # the solvers see f / scale, scale ~ the objective at the start: IPOPT's tolerances are
         # relative to the problem's scaling, and manoeuvres of a fraction of a degree have f ~ 1e-5;
         # a regularisation (of otherwise flat directions) is added to what the solvers see only
-        self._x, self._p, self._f, self._g = x, p, f / scale + regularisation, g
-        self.objective = ca.Function("f", [x, p], [f])
-        self.scaled_objective = ca.Function("f_scaled", [x, p], [self._f])
-        self.constraints = ca.Function("g", [x, p], [g])
-        self.n_constraints = int(g.numel())
-        self.values = Buffered(ca.Function("values", [x, p], [self._f, g]))  # what the SQP's merit needs, in one call
+        seen = f / scale + regularisation
+        self._adopt({"objective": ca.Function("f", [x, p], [f]),
+                     "scaled_objective": ca.Function("f_scaled", [x, p], [seen]),
+                     "constraints": ca.Function("g", [x, p], [g]),
+                     "values": ca.Function("values", [x, p], [seen, g]),  # what the SQP's merit needs, in one call
+                     **functions})
+        self._symbols = (x, p, seen, g)
+
+    def _adopt(self, functions: dict[str, ca.Function]) -> None:
+        """Take the Functions built with the NLP (or loaded): subclasses take theirs too."""
+        self.functions = functions
+        self.objective, self.scaled_objective = functions["objective"], functions["scaled_objective"]
+        self.constraints = functions["constraints"]
+        self.n_constraints = int(self.constraints.numel_out(0))
+        self.values = Buffered(functions["values"])
+
+    @cached_property
+    def _symbols(self) -> tuple:
+        """``(x, p, f, g)`` as SX, f and g as the solvers see them, which the lazy builds differentiate.
+        A loaded NLP has its values Function only: called on fresh symbols it gives the same expressions
+        (in C++, milliseconds; their derivatives are identical to those of the Python build)."""
+        values = self.values.function
+        x, p = ca.SX.sym("x", values.size_in(0)), ca.SX.sym("p", values.size_in(1))
+        return (x, p, *values(x, p))
+
+    # (by name too: the benchmarks differentiate them)
+    _x = property(lambda self: self._symbols[0])
+    _p = property(lambda self: self._symbols[1])
+    _f = property(lambda self: self._symbols[2])
+    _g = property(lambda self: self._symbols[3])
+
+    def _artefact(self, name: str, build) -> ca.Function:
+        """The Function ``name`` from the cache entry, else ``build()`` (and stored)."""
+        loaded = self.store.load(name) if self.store else None
+        if loaded is not None and name in loaded:
+            return loaded[name]
+        function = build()
+        if self.store:
+            self.store.save(name, {name: function})
+        return function
 
     def unscaled(self, f_scaled: float, x: np.ndarray, p: np.ndarray) -> float:
         """The objective ``f`` from the value the solvers see (``f / scale`` plus the regularisation),
@@ -206,31 +278,35 @@ class CompiledNLP:
         """The regularisation added to what the solvers see (none here; numbers or CasADi)."""
         return 0.0
 
-    @_built_lazily
-    def derivatives(self) -> Buffered:
+    @_built_lazily(buffered=True, stored=True)
+    def derivatives(self) -> ca.Function:
         """``(x, p, λ) -> (f, ∇f, g, ∂g/∂x, ∇²L)`` for the SQP method (exact Hessian of the Lagrangian)."""
         lam = ca.SX.sym("lam", self._g.numel())
         hess, _ = ca.hessian(self._f + ca.dot(lam, self._g), self._x)
         return self._derivative_function("derivatives", [lam], [hess])
 
-    @_built_lazily
-    def first_order(self) -> Buffered:
+    @_built_lazily(buffered=True, stored=True)
+    def first_order(self) -> ca.Function:
         """``(x, p) -> (f, ∇f, g, ∂g/∂x)``: :attr:`derivatives` without the Hessian (a third of the cost)."""
         return self._derivative_function("first_order", [], [])
 
-    def _derivative_function(self, name: str, inputs: list, outputs: list) -> Buffered:
+    def _derivative_function(self, name: str, inputs: list, outputs: list) -> ca.Function:
         first = [self._f, ca.gradient(self._f, self._x), self._g, ca.jacobian(self._g, self._x)]
         # common subexpressions eliminated: a few seconds once per structure, 25-50% off every evaluation
-        return Buffered(ca.Function(name, [self._x, self._p, *inputs], first + outputs, {"cse": True}))
+        return ca.Function(name, [self._x, self._p, *inputs], first + outputs, {"cse": True})
 
     def ipopt(self, warm: bool, monotone: bool = False) -> ca.Function:
         """IPOPT solver: cold, warm-started from previous multipliers, or cold with a small fixed
-        barrier (the back-end's second try when the adaptive barrier runs out of iterations)."""
+        barrier (the back-end's second try when the adaptive barrier runs out of iterations).
+
+        The solvers are rebuilt in every process, not stored (:mod:`.nlp_cache`): a serialized nlpsol
+        holds its derivative graphs too, and loading the 2-UAV dynamic IPOPT (29 MB) took 1.9 s against
+        1.3-1.5 s to build it from the expressions; sqpmethod 1.7 against 1.1 s."""
         if monotone:
             return self._ipopt_monotone
         return self._ipopt_warm if warm else self._ipopt_cold
 
-    @_built_lazily
+    @_built_lazily()
     def _ipopt_monotone(self) -> ca.Function:
         return self._make_ipopt(False, {"ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-4})
 
@@ -246,24 +322,23 @@ class CompiledNLP:
         return ca.nlpsol("ipopt_warm" if warm else "ipopt_monotone" if extra else "ipopt", "ipopt",
                          {"x": self._x, "p": self._p, "f": self._f, "g": self._g}, opts)
 
-    @_built_lazily
-    def sqpmethod(self) -> Buffered:
+    @_built_lazily(buffered=True)
+    def sqpmethod(self) -> ca.Function:
         """CasADi's SQP with the active-set QP solver qrqp (quiet, tight tolerances), buffered: its inputs
         ``x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0`` all given, in that order."""
         quiet = {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False}
-        return Buffered(ca.nlpsol("sqpmethod", "sqpmethod", {"x": self._x, "p": self._p, "f": self._f, "g": self._g},
+        return ca.nlpsol("sqpmethod", "sqpmethod", {"x": self._x, "p": self._p, "f": self._f, "g": self._g},
                          {"print_time": False, "qpsol": "qrqp", "qpsol_options": quiet, "print_iteration": False,
                           "print_header": False, "print_status": False, "tol_pr": 1e-12, "tol_du": 1e-12,
-                          "max_iter": 30, "error_on_fail": False}))
+                          "max_iter": 30, "error_on_fail": False})
 
-    @_built_lazily
+    @_built_lazily()
     def _ipopt_cold(self) -> ca.Function:
         return self._make_ipopt(False)
 
-    @_built_lazily
+    @_built_lazily()
     def _ipopt_warm(self) -> ca.Function:
         return self._make_ipopt(True)
-
 
 
 class InstantaneousNLP(CompiledNLP):
@@ -323,11 +398,12 @@ class InstantaneousNLP(CompiledNLP):
 _BUILT: dict = {}
 
 
-def compiled(structure, build) -> tuple[CompiledNLP, bool]:
-    """The NLP ``build(structure)``, built on first use in this process; ``(nlp, built_now)``."""
+def compiled(structure, build: type[CompiledNLP]) -> tuple[CompiledNLP, bool]:
+    """The NLP of class ``build`` for a structure, built (or loaded from the cache across processes,
+    :meth:`CompiledNLP.cached`) on first use in this process; ``(nlp, built_now)``."""
     if structure in _BUILT:
         return _BUILT[structure], False
-    nlp = _BUILT[structure] = build(structure)
+    nlp = _BUILT[structure] = build.cached(structure)
     return nlp, True
 
 
