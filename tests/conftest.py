@@ -1,0 +1,18 @@
+"""Session-wide test set-up."""
+
+from __future__ import annotations
+
+import pytest
+
+from deconflict_opt import nlp_cache
+
+
+@pytest.fixture(scope="session", autouse=True)
+def nlp_cache_dir(tmp_path_factory):
+    """One temporary NLP cache for the whole session (:mod:`deconflict_opt.nlp_cache`): the tests never
+    read or fill the user's cache, and the subprocesses they start (the CLI, notebooks, process pools)
+    load the structures an earlier test built instead of building them again."""
+    folder = tmp_path_factory.mktemp("nlp_cache")
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv(nlp_cache.ENV, str(folder))
+        yield folder
