@@ -23,6 +23,7 @@ bench: $(STAMP)  ## the benchmarks; figures go to benchmarks/results/
 	$(PY) -m benchmarks.optimiser
 	$(PY) -m benchmarks.dynamic
 	$(PY) -m benchmarks.study
+	$(PY) -m benchmarks.nlp_cache
 
 validate: $(STAMP)  ## the validation campaigns: the paper's table, the circle problem, the dynamic model, the closed loop
 	$(PY) -m validation.paper
