@@ -56,6 +56,8 @@ the cheapest's (a choice has local optima: Figure 9's active-active braking, 0.2
 passive-active at its first optimum, holds the cheapest)."""
 RESTART_GAIN = 1e-9
 """Relative drop of the best objective by which a round of restarts counts as having found a cheaper one."""
+MAX_SIDE_ROWS = 3
+"""Constraint rows up to which, when no start gives an optimum, every combination of passing sides is tried."""
 NEIGHBOUR_ROUNDS = 4
 """Rounds of the search over the discrete choices next to the best answer's (:meth:`_DynamicSearch.neighbour_round`):
 another round follows one that found a cheaper optimum, from that one."""
@@ -585,7 +587,7 @@ class _DynamicSearch(_Search):
         self.model = model
 
     def run(self, starts):
-        best = super().run(starts)
+        best = super().run(starts) or self.every_side(starts)
         if best is not None:  # every braking mode of the UAVs that brake, at the best answer's sides
             _, motion, _, sides, setup = best
             braking = [i for i, law in enumerate(setup.laws) if law in ("active", "passive")]
@@ -605,12 +607,26 @@ class _DynamicSearch(_Search):
                     self.attempt(f"choice {sides}, exit guess × {lag:g}", motion["theta"], motion["v_e"],
                                  dict(enumerate(sides)), False, setup.laws, lag)
             self.restart_rounds()
+            moved = False  # the choices next to the best while that moves, then its restarts, while they pay
             for round_ in range(1, NEIGHBOUR_ROUNDS + 1):
-                if not self.cheaper(self.neighbour_round, round_):
+                if self.cheaper(self.neighbour_round, round_):
+                    moved = True
+                elif moved and self.restart_rounds():
+                    moved = False
+                else:
                     break
-                self.restart_rounds()
             best = min(self.answers, key=lambda a: a[0])
         return best
+
+    def every_side(self, starts):
+        """When no start gave an optimum: each start with every combination of passing sides (at most
+        :data:`MAX_SIDE_ROWS` rows), as three 'paper' UAVs need, whose one feasible combination (1, 2, 2)
+        no start is beyond; the cheapest answer or None."""
+        rows = len(self.problem.structure.rows)
+        for label, theta, speed, _, _ in starts if rows <= MAX_SIDE_ROWS else ():
+            for sides in itertools.product((1, 2), repeat=rows):
+                self.attempt(f"{label}, sides {sides}", theta, speed, dict(enumerate(sides)), False)
+        return min(self.answers, key=lambda a: a[0]) if self.answers else None
 
     def cheaper(self, search, *args) -> bool:
         """Whether ``search(*args)`` found an optimum cheaper (by :data:`RESTART_GAIN`) than the best before it."""
@@ -618,11 +634,12 @@ class _DynamicSearch(_Search):
         search(*args)
         return min(a[0] for a in self.answers) < before - RESTART_GAIN * abs(before)
 
-    def restart_rounds(self) -> None:
-        """Rounds of restarts of the best answer while a round finds a cheaper optimum."""
+    def restart_rounds(self) -> bool:
+        """Rounds of restarts of the best answer while a round finds a cheaper optimum; whether one did."""
         for round_ in range(1, RESTART_ROUNDS + 1):
             if not self.cheaper(self.restart_round, "" if round_ == 1 else f" (round {round_})"):
-                break
+                return round_ > 1
+        return True
 
     def neighbour_round(self, round_: int) -> None:
         """Every discrete choice one change away from the best answer's (:meth:`.DynamicModel.neighbours`):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import zlib
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -457,3 +458,70 @@ def test_ipopt_and_sqp_agree_where_they_settled_apart(seed):
     ipopt, sqp = (dc.solve(enc, method=m) for m in ("ipopt", "sqp"))
     assert ipopt.status is sqp.status is dc.Status.OPTIMAL
     assert sqp.objective == pytest.approx(ipopt.objective, rel=1e-6)
+
+
+def _choice(model, start_theta, laws, sides):
+    """A start's discrete choice: each UAV's course interval and speed law, each row's side."""
+    return tuple(model.interval_of(i, t) for i, t in enumerate(start_theta)), tuple(laws), tuple(sides)
+
+
+def test_the_neighbours_of_an_answer_change_one_discrete_choice_each():
+    """The neighbours of a 2-multirotor answer: each differs from it in exactly one of its UAVs' course
+    interval or speed law or its pair's side, and together they hold every other value of each."""
+    from validation.dynamic import encounter
+
+    model, setup, x = _answer_setup(encounter(10))
+    _, motion = model.motion(setup, x)
+    sides = (1,)  # (the moves are relative to the answer's choice)
+    here = _choice(model, motion["theta"], setup.laws, sides)
+    seen = set()
+    for start in model.neighbours(setup, motion, sides):
+        there = _choice(model, start.theta, start.laws, start.sides)
+        changed = [(part, i) for part in range(3) for i in range(len(here[part])) if here[part][i] != there[part][i]]
+        assert len(changed) == 1, start.label
+        part, i = changed[0]
+        seen.add((part, i, there[part][i]))
+    every = {(0, i, c) for i in range(2) for c in model.course_intervals(i) if c != here[0][i]}
+    every |= {(1, i, law) for i in range(2) for law in model.speed_laws(i) if law != here[1][i]}
+    every |= {(2, 0, 3 - sides[0])}
+    assert seen == every
+    assert model.speed_laws(0) == ("active", "passive")  # (holding is the special case V_e = V0 of both)
+
+
+def test_every_choice_is_the_product_of_the_discrete_choices():
+    """Every combination of course intervals, speed laws and sides, each once."""
+    from validation.dynamic import encounter
+
+    model, setup, x = _answer_setup(encounter(10))
+    _, motion = model.motion(setup, x)
+    starts = model.every_choice(motion)
+    choices = {_choice(model, s.theta, s.laws, s.sides) for s in starts}
+    assert len(choices) == len(starts) == 2 * 2 * 2 * 2 * 2  # 2 intervals and 2 laws per UAV, 2 sides
+
+
+@pytest.mark.parametrize("method", ["ipopt", "sqp"])
+def test_braking_is_tried_where_no_start_brakes(method):
+    """validation.dynamic.encounter(10), rounded: every analytic start only turns (0.00389488); braking
+    U0 actively is 4.9 times cheaper (0.000797179, found by a start from the instantaneous optimum), and
+    the search now finds it from its own starts."""
+    m = dc.Vehicle.load("multirotor")
+    enc = dc.Encounter((dc.UAV("U0", -603.203, -160.028, 74.7655, 10.7991, m),
+                        dc.UAV("U1", -422.118, -370.606, 48.9311, 9.8233, m)), d_min=20.0)
+    res = dc.solve(enc, method=method, qp_solver="daqp")
+    assert res.status is dc.Status.OPTIMAL
+    assert res.objective <= 0.000797178737 * (1 + 1e-6)
+    assert res.manoeuvres[0].braking == "active"
+    check = res.verify()
+    assert check.ok and check.min_separation >= enc.d_min * (1 - 1e-6)
+
+
+def test_both_methods_reach_figure_9s_cheapest_braking():
+    """Figure 9 (braking only): active braking of both UAVs holds the cheapest optimum, 2.88943, which IPOPT
+    missed (2.89123, passive): that choice's first optimum, 2.89463, is 0.2 % dearer than the passive one's."""
+    enc = dc.load_scenario(Path(__file__).parents[1] / "examples" / "fig9.toml").encounter
+    for method in ("ipopt", "sqp"):
+        res = dc.solve(enc, method=method, qp_solver="daqp")
+        assert res.status is dc.Status.OPTIMAL
+        assert res.objective == pytest.approx(2.8894292784, rel=1e-8), method
+        assert [m.braking for m in res.manoeuvres] == ["active", "none"]  # (UAV2 ends at its programme speed)
+        assert res.verify().ok
