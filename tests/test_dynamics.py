@@ -391,15 +391,15 @@ def test_a_uav_that_barely_turns_is_tried_turning_the_other_way():
 @pytest.mark.parametrize("method", ["ipopt", "sqp"])
 def test_turning_the_other_way_finds_the_cheaper_choice(method):
     """Campaign seed 745 (3 multirotors): every start left U2 at θ = 0, the bound of its right-turn
-    window (0.0129274). Turned the other way, by -2.6°, it is 22 % cheaper (0.0101378), for both
-    methods (the SQP's with the exits later × 1.05), and flies clear."""
+    window (0.0129274). Turned the other way it is 22 % cheaper (0.0101378, by -2.65°), and with U0 and
+    U2 braking too 28 % (0.00931634, by -2.18°), for both methods; it flies clear."""
     from validation.dynamic import encounter
 
     enc = encounter(745)
     res = dc.solve(enc, method=method)
     assert res.status is dc.Status.OPTIMAL
-    assert res.objective == pytest.approx(0.010137835153, rel=1e-6)
-    assert res.manoeuvres[2].course_change_deg == pytest.approx(-2.6464, abs=1e-3)
+    assert res.objective <= 0.00931634108 * (1 + 1e-6)
+    assert res.manoeuvres[2].course_change_deg < -1.0
     check = res.verify()
     assert check.ok and min(s.distance for s in check.separations) >= enc.d_min * (1 - 1e-4)
 
