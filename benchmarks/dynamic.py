@@ -41,11 +41,11 @@ REPLAN_REPS = 51
 
 def _one_nlp(enc):
     """Setup of the first analytic start's discrete choice."""
-    problem = optimiser._Problem(enc, Weights(), Limits())
+    problem = optimiser.Problem(enc, Weights(), Limits())
     model = DynamicModel(problem, Weights())
-    label, theta, speed, forced, _ = optimiser._analytic_starts(problem)[0]
-    sides = tuple(forced.get(q, s) for q, s in enumerate(problem.sides_at(theta, speed)))
-    return model.setup(theta, speed, sides)
+    start = optimiser.analytic_starts(problem)[0]
+    sides = tuple(start.forced.get(q, s) for q, s in enumerate(problem.sides_at(start.theta, start.speed)))
+    return model.setup(start.theta, start.speed, sides)
 
 
 def _moved(enc, seed: int = 0):
@@ -58,10 +58,11 @@ def _moved(enc, seed: int = 0):
 
 def _replan_nlp(enc, previous):
     """Setup of the re-planning NLP: the previous Resolution's choice, from its solution."""
-    problem = optimiser._Problem(enc, Weights(), Limits())
-    _, theta, speed, _, _ = optimiser._guess_start(problem, previous)
+    problem = optimiser.Problem(enc, Weights(), Limits())
+    start = optimiser.guess_start(problem, previous)
     warm = previous.warm
-    return DynamicModel(problem, Weights()).setup(theta, speed, warm["sides"], warm["laws"], warm["exit_lag"], warm)
+    return DynamicModel(problem, Weights()).setup(start.theta, start.speed, warm["sides"], warm["laws"],
+                                                  warm["exit_lag"], warm)
 
 
 def _slsqp(setup):

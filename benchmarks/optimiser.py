@@ -36,7 +36,7 @@ def _single_nlp_times(enc: Encounter, weights: Weights, reps: int) -> dict:
     from deconflict_opt import optimiser
     from deconflict_opt.backends import ipopt, sqp, sqpmethod
 
-    problem = optimiser._Problem(enc, weights, optimiser.Limits())
+    problem = optimiser.Problem(enc, weights, optimiser.Limits())
     nlp, _ = optimiser.nlp_for(problem.structure)
     lbx, ubx, _ = problem.bounds_for(np.zeros(2))
     x0 = np.radians([8.1, 14.6])

@@ -28,6 +28,7 @@ from .encounter import Encounter
 from .errors import InvalidInputError, InvalidTypeError
 from .dynamic_problem import DynamicModel, needs_dynamics
 from .dynamics import PASSIVE_FLOOR
+from .backends import BackendResult
 from .formulation import Parameters, SolveSetup, Structure, nlp_for, objective_scale, warm_choice
 from .options import Limits, Weights
 from .resolution import Alternative, Manoeuvre, PairSeparation, Resolution, SolverStats, speed_unchanged
@@ -82,7 +83,7 @@ def _method(method) -> Method:
         raise InvalidInputError(f"method must be one of {[m.value for m in Method]}, got {method!r}") from None
 
 
-class _Problem:
+class Problem:
     """One encounter in the NLP's terms: parameters, bounds and per-pair cones."""
 
     def __init__(self, encounter: Encounter, weights: Weights, limits: Limits) -> None:
@@ -233,7 +234,37 @@ class _Problem:
         return d, t
 
 
-def _pair_starts(problem: _Problem, a: int, b: int):
+@dataclasses.dataclass(frozen=True)
+class Start:
+    """A start of the search: a motion (course changes in rad, speeds) and the passing sides it was made
+    for (``forced``: row index -> side; the other rows pass on the side the motion is beyond). A
+    ``distinct`` start is solved even when its choice already was (another local optimum of it)."""
+
+    label: str
+    theta: np.ndarray
+    speed: np.ndarray
+    forced: Mapping[int, int] = dataclasses.field(default_factory=dict)
+    distinct: bool = False
+
+
+@dataclasses.dataclass(frozen=True)
+class Answer:
+    """A checked optimum of one discrete choice: its objective, the model's reading of it (``motion``),
+    the back-end's result, the rows' passing sides and the NLP setup it was solved with."""
+
+    objective: float
+    motion: object
+    result: BackendResult
+    sides: tuple[int, ...]
+    setup: SolveSetup
+
+    @property
+    def choice(self) -> tuple:
+        """The discrete choice: passing sides, speed laws, course windows (turn directions)."""
+        return self.sides, self.setup.laws, self.setup.key[1]
+
+
+def _pair_starts(problem: Problem, a: int, b: int):
     """The analytic nearest points of one pair (both passing sides), other UAVs holding."""
     enc = problem.encounter
     pair = enc.pair(a, b)
@@ -262,7 +293,7 @@ def _pair_starts(problem: _Problem, a: int, b: int):
             continue
         if r.status is Status.OPTIMAL:
             produced = True
-            yield f"analytic side {side} of {label}", theta, speed, {q: side}, False
+            yield Start(f"analytic side {side} of {label}", theta, speed, {q: side})
     for i, uav in ((a, ua), (b, ub)) if not produced else ():  # one UAV alone: its band edges
         if uav.can_turn:
             own = course_bands(pair, 1 if i == a else 2)
@@ -272,32 +303,32 @@ def _pair_starts(problem: _Problem, a: int, b: int):
                         theta = np.zeros(len(enc.uavs))
                         theta[i] = math.radians(wrap_pm180_deg(edge - uav.course_deg))
                         # two edges of one band can lie on the same boundary: distinct local optima
-                        yield f"course band edge of {uav.name} ({label})", theta, problem.speed0.copy(), {}, True
+                        yield Start(f"course band edge of {uav.name} ({label})", theta, problem.speed0.copy(), {}, True)
 
 
-def _analytic_starts(problem: _Problem):
+def analytic_starts(problem: Problem):
     """Motions from the analytic method, for every dangerous pair (worst first, at most MAX_PAIR_STARTS),
     and the uniform turns of all UAVs to either side (a roundabout, for symmetric encounters)."""
     starts = []
     conflicts = disturbance_matrix(problem.encounter).conflicts()
     for a_name, b_name, _, _ in conflicts[:MAX_PAIR_STARTS]:
         starts += _pair_starts(problem, problem.encounter.index(a_name), problem.encounter.index(b_name))
-    turns = [abs(t[i]) for _, t, *_ in starts for i in range(len(t)) if t[i] != 0.0]
+    turns = [abs(t) for start in starts for t in start.theta if t != 0.0]
     if turns and sum(problem.structure.turn) > 2:
         step = float(np.median(turns))
         for sign, side in ((1.0, "right"), (-1.0, "left")):
             theta = np.where(problem.structure.turn, sign * step, 0.0)
-            starts.append((f"all turn {side} {math.degrees(step):.3g}°", theta, problem.speed0.copy(), {}, False))
+            starts.append(Start(f"all turn {side} {math.degrees(step):.3g}°", theta, problem.speed0.copy()))
     return starts
 
 
-def _worst_pair_index(problem: _Problem) -> int:
+def _worst_pair_index(problem: Problem) -> int:
     """Index (in the structure's pair order) of the pair with the smallest closest approach now."""
     d, _ = problem.separations(problem.course0, problem.speed0)
     return int(np.argmin([d[a, b] for a, b in problem.structure.pairs]))
 
 
-def _guess_start(problem: _Problem, guess) -> tuple[str, np.ndarray, np.ndarray]:
+def guess_start(problem: Problem, guess) -> Start:
     """A user's warm start: a previous Resolution or a mapping name -> (course_deg, speed)."""
     if isinstance(guess, Resolution):
         guess = {m.uav: (m.course_deg, m.speed) for m in guess.manoeuvres}
@@ -308,7 +339,7 @@ def _guess_start(problem: _Problem, guess) -> tuple[str, np.ndarray, np.ndarray]
         i = problem.encounter.index(name)
         theta[i] = wrap_pi(math.radians(course_deg) - problem.course0[i])
         speed[i] = float(v)
-    return "warm start", theta, speed, {}, True
+    return Start("warm start", theta, speed, {}, True)
 
 
 def _resolution(problem, status, reason, k, speed, objective, stats, alternatives, warm=None) -> Resolution:
@@ -377,7 +408,7 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     for name, value, cls in (("weights", weights, Weights), ("limits", limits, Limits)):
         if not isinstance(value, cls):
             raise InvalidTypeError(f"{name} must be a {cls.__name__}, got {value!r}")
-    problem = _Problem(encounter, weights, limits)
+    problem = Problem(encounter, weights, limits)
     n = len(problem.names)
     zero, speed0 = np.zeros(n), problem.speed0
     course0 = problem.course0
@@ -408,11 +439,11 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     model = DynamicModel(problem, weights) if problem.dynamic else None
     search = (_DynamicSearch(problem, nlp, _backend(method, qp_solver), warm, model) if model
               else _Search(problem, nlp, _backend(method, qp_solver), warm))
-    guess = [_guess_start(problem, warm_start)] if warm_start is not None else []
+    guess = [guess_start(problem, warm_start)] if warm_start is not None else []
     best = search.replan(guess[0]) if keep_choice else None
     if best is None:
-        starts = _analytic_starts(problem) + guess
-        starts.append(("programme", zero, speed0.copy(), {}, False))
+        starts = analytic_starts(problem) + guess
+        starts.append(Start("programme", zero, speed0.copy()))
         best = search.run(starts)
     tried, iterations, solve_time = search.tried, search.iterations, search.solve_time
     build_time = (build_time if built else 0.0) + (model.build_time if model else 0.0) + search.build_time
@@ -431,7 +462,7 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
             reason += " (recovery motion of the instantaneous model)"
         return _resolution(problem, status, reason, k, sp, float(nlp.objective(
             nlp.decision(wrap_pi(k - course0), sp), problem.parameters(tried[0].sides))), stats, tried)
-    objective, motion, res, sides, setup = best
+    objective, motion, res, sides, setup = best.objective, best.motion, best.result, best.sides, best.setup
     warm = {"key": (sides, setup.key), "lam_g": res.lam_g, "lam_x": res.lam_x, "hessian": res.hessian, "x": res.x,
             "sides": sides, "laws": setup.laws or None, "exit_lag": setup.key[-1] if model else 1.0, "p": setup.p}
     if model:
@@ -472,10 +503,10 @@ class _Search:
     (:meth:`read`).
     """
 
-    def __init__(self, problem: _Problem, nlp, backend, warm: dict) -> None:
+    def __init__(self, problem: Problem, nlp, backend, warm: dict) -> None:
         self.problem, self.nlp, self.backend, self.warm = problem, nlp, backend, warm
         self.tried: list[Alternative] = []
-        self.answers: list = []
+        self.answers: list[Answer] = []
         self.boxes: list = []
         self.seen: set = set()
         self.iterations, self.solve_time, self.build_time = 0, 0.0, 0.0
@@ -486,22 +517,26 @@ class _Search:
         returns the cheapest separated answer ``(objective, motion, result, sides, setup)`` or None."""
         problem = self.problem
         for start in starts:
-            self.attempt(*start)
+            self.attempt(start.label, start.theta, start.speed, start.forced, start.distinct)
         worst = _worst_pair_index(problem)
         for side in (1, 2):  # both passing sides of the worst pair, whatever the starts gave
             if not any(alt.sides[worst] == side for alt in self.tried):
-                label, theta, speed, forced, _ = starts[0]
-                self.attempt(f"{label}, worst pair forced to side {side}", theta, speed, {**forced, worst: side}, False)
+                first = starts[0]
+                self.attempt(f"{first.label}, worst pair forced to side {side}", first.theta, first.speed,
+                             {**first.forced, worst: side}, False)
         if not self.answers:
             self.rescue(starts)
-        return min(self.answers, key=lambda a: a[0]) if self.answers else None
+        return self.best()
+
+    def best(self) -> Answer | None:
+        """The cheapest answer so far, or None."""
+        return min(self.answers, key=lambda a: a.objective) if self.answers else None
 
     def replan(self, start):
         """Only the warm start's discrete choice, from its solution and multipliers (``keep_choice``);
         the answer or None (its choice may then be tried again by :meth:`run`)."""
-        _, theta, speed, _, _ = start
         warm = self.warm
-        self.attempt("previous choice", theta, speed, dict(enumerate(warm["sides"])), False, warm["laws"],
+        self.attempt("previous choice", start.theta, start.speed, dict(enumerate(warm["sides"])), False, warm["laws"],
                      warm["exit_lag"], from_warm=True)
         self.seen.clear()
         return self.answers[0] if self.answers else None
@@ -552,7 +587,7 @@ class _Search:
             status = Status.NUMERICAL_ERROR  # the solver's word is not the evidence
         self.tried.append(Alternative(label, sides, res.objective, status))
         if status is Status.OPTIMAL:
-            self.answers.append((res.objective, motion, res, sides, setup))
+            self.answers.append(Answer(res.objective, motion, res, sides, setup))
 
     def prepare(self, theta, speed, sides, laws, exit_lag, previous=None) -> SolveSetup:
         """The NLP solve of a start; from ``previous`` (a Resolution's warm data) when it is of the
@@ -582,14 +617,14 @@ class _Search:
 class _DynamicSearch(_Search):
     """The same enumeration on the dynamic model (:mod:`.dynamic_problem`), plus the braking modes."""
 
-    def __init__(self, problem: _Problem, nlp, backend, warm: dict, model: DynamicModel) -> None:
+    def __init__(self, problem: Problem, nlp, backend, warm: dict, model: DynamicModel) -> None:
         super().__init__(problem, nlp, backend, warm)
         self.model = model
 
     def run(self, starts):
         best = super().run(starts) or self.every_side(starts)
         if best is not None:  # every braking mode of the UAVs that brake, at the best answer's sides
-            _, motion, _, sides, setup = best
+            motion, sides, setup = best.motion, best.sides, best.setup
             braking = [i for i, law in enumerate(setup.laws) if law in ("active", "passive")]
             theta = motion["theta"]
             speed = np.maximum(motion["v_e"], PASSIVE_FLOOR * self.problem.speed0)
@@ -602,10 +637,10 @@ class _DynamicSearch(_Search):
             # the exit's timing has local optima (an early exit bound by the exit window's samples, a
             # late one by the evasion legs' cone): the cheapest choice again with earlier and later
             # exits, the next cheapest with the earliest; then the restarts of the best (:meth:`restart_round`)
-            for (_, motion, _, sides, setup), lags in zip(self.cheapest_choices(2), (EXIT_LAGS, EXIT_LAGS[:1])):
+            for answer, lags in zip(self.cheapest_choices(2), (EXIT_LAGS, EXIT_LAGS[:1])):
                 for lag in lags:
-                    self.attempt(f"choice {sides}, exit guess × {lag:g}", motion["theta"], motion["v_e"],
-                                 dict(enumerate(sides)), False, setup.laws, lag)
+                    self.attempt(f"choice {answer.sides}, exit guess × {lag:g}", answer.motion["theta"],
+                                 answer.motion["v_e"], dict(enumerate(answer.sides)), False, answer.setup.laws, lag)
             self.restart_rounds()
             moved = False  # the choices next to the best while that moves, then its restarts, while they pay
             for round_ in range(1, NEIGHBOUR_ROUNDS + 1):
@@ -615,7 +650,7 @@ class _DynamicSearch(_Search):
                     moved = False
                 else:
                     break
-            best = min(self.answers, key=lambda a: a[0])
+            best = self.best()
         return best
 
     def every_side(self, starts):
@@ -623,16 +658,16 @@ class _DynamicSearch(_Search):
         :data:`MAX_SIDE_ROWS` rows), as three 'paper' UAVs need, whose one feasible combination (1, 2, 2)
         no start is beyond; the cheapest answer or None."""
         rows = len(self.problem.structure.rows)
-        for label, theta, speed, _, _ in starts if rows <= MAX_SIDE_ROWS else ():
+        for start in starts if rows <= MAX_SIDE_ROWS else ():
             for sides in itertools.product((1, 2), repeat=rows):
-                self.attempt(f"{label}, sides {sides}", theta, speed, dict(enumerate(sides)), False)
-        return min(self.answers, key=lambda a: a[0]) if self.answers else None
+                self.attempt(f"{start.label}, sides {sides}", start.theta, start.speed, dict(enumerate(sides)), False)
+        return self.best()
 
     def cheaper(self, search, *args) -> bool:
         """Whether ``search(*args)`` found an optimum cheaper (by :data:`RESTART_GAIN`) than the best before it."""
-        before = min(a[0] for a in self.answers)
+        before = self.best().objective
         search(*args)
-        return min(a[0] for a in self.answers) < before - RESTART_GAIN * abs(before)
+        return self.best().objective < before - RESTART_GAIN * abs(before)
 
     def restart_rounds(self) -> bool:
         """Rounds of restarts of the best answer while a round finds a cheaper optimum; whether one did."""
@@ -644,7 +679,8 @@ class _DynamicSearch(_Search):
     def neighbour_round(self, round_: int) -> None:
         """Every discrete choice one change away from the best answer's (:meth:`.DynamicModel.neighbours`):
         each speed law, course interval and passing side, one at a time."""
-        _, motion, _, sides, setup = self.cheapest_choices(1)[0]
+        best = self.best()
+        motion, sides, setup = best.motion, best.sides, best.setup
         suffix = "" if round_ == 1 else f" (round {round_})"
         for start in self.model.neighbours(setup, motion, sides):  # (distinct: a choice has local optima)
             self.attempt(start.label + suffix, start.theta, start.speed, dict(enumerate(start.sides)),
@@ -657,9 +693,9 @@ class _DynamicSearch(_Search):
         ends their labels."""
         for answer in self.close_choices():
             self.restart(answer, "windows reset to the transients" + suffix,
-                         self.model.tight_windows(answer[4], answer[1]["x"]))
+                         self.model.tight_windows(answer.setup, answer.motion["x"]))
         for answer in self.close_choices():
-            for label, x, theta in self.model.restarts(answer[4], answer[1]):
+            for label, x, theta in self.model.restarts(answer.setup, answer.motion):
                 self.restart(answer, label + suffix, x, theta)
 
     def restart(self, answer, label, x, theta=None) -> None:
@@ -668,7 +704,7 @@ class _DynamicSearch(_Search):
         ``theta`` (default the answer's) chooses the course windows; another window's NLP starts
         without the multipliers (:meth:`attempt`)."""
         if x is not None:
-            _, motion, res, sides, setup = answer
+            motion, res, sides, setup = answer.motion, answer.result, answer.sides, answer.setup
             theta = motion["theta"] if theta is None else theta
             self.attempt(f"choice {sides}, {label}", theta, motion["v_e"], dict(enumerate(sides)), True,
                          setup.laws, setup.key[-1], previous={"key": (sides, setup.key), "x": x, "p": setup.p,
@@ -678,23 +714,23 @@ class _DynamicSearch(_Search):
         """The best answer of each of the ``count`` cheapest discrete choices (passing sides, speed laws,
         course windows and turn directions)."""
         best = {}
-        for answer in sorted(self.answers, key=lambda a: a[0]):
-            best.setdefault((answer[3], answer[4].laws, answer[4].key[1]), answer)
+        for answer in sorted(self.answers, key=lambda a: a.objective):
+            best.setdefault(answer.choice, answer)
         return list(best.values())[:count]
 
     def close_choices(self) -> list:
         """The best answer of each discrete choice whose best is within :data:`RESTART_SPAN` of the cheapest."""
         choices = self.cheapest_choices(len(self.answers))
-        return [a for a in choices if a[0] <= choices[0][0] * (1.0 + RESTART_SPAN)]
+        return [a for a in choices if a.objective <= choices[0].objective * (1.0 + RESTART_SPAN)]
 
     def rescue(self, starts) -> None:
         """The recovery search of the instantaneous model from the starts (max-min separation), and the
         dynamic NLP from its motion when that is separated: its large turns can reach a choice that no
         analytic start led to (closed-loop campaign seed 249, the first UAV unable to turn: every start
         infeasible, the recovery optimal)."""
-        for _, theta, speed, _, _ in starts:
-            lbx, ubx, _ = self.problem.bounds_for(theta)
-            self.boxes.append((np.clip(self.nlp.decision(theta, speed), lbx, ubx), lbx, ubx))
+        for start in starts:
+            lbx, ubx, _ = self.problem.bounds_for(start.theta)
+            self.boxes.append((np.clip(self.nlp.decision(start.theta, start.speed), lbx, ubx), lbx, ubx))
         super().rescue(starts)
 
     def prepare(self, theta, speed, sides, laws, exit_lag, previous=None) -> SolveSetup:
@@ -708,7 +744,7 @@ class _DynamicSearch(_Search):
         return self.model.motion(setup, x)
 
 
-def _recovery(problem: _Problem, nlp, boxes) -> tuple[np.ndarray, np.ndarray, str]:
+def _recovery(problem: Problem, nlp, boxes) -> tuple[np.ndarray, np.ndarray, str]:
     """When no manoeuvre keeps d_min: the one that maximises the smallest separation, and why.
 
     Like DAIDALUS's recovery bands. The smallest closest approach over all pairs is maximised by

@@ -318,14 +318,14 @@ def test_closest_approach_search_finds_the_brute_force_minimum(row, span):
 def _answer_setup(enc):
     """The model, the NLP setup and the solution ``x`` of an encounter's IPOPT answer."""
     from deconflict_opt.dynamic_problem import DynamicModel
-    from deconflict_opt.optimiser import _guess_start, _Problem
+    from deconflict_opt.optimiser import guess_start, Problem
 
     res = dc.solve(enc)
     weights = dc.Weights()
-    problem = _Problem(enc, weights, dc.Limits())
-    _, theta, speed, _, _ = _guess_start(problem, res)
+    problem = Problem(enc, weights, dc.Limits())
+    start = guess_start(problem, res)
     model, warm = DynamicModel(problem, weights), res.warm
-    return model, model.setup(theta, speed, warm["sides"], warm["laws"], warm["exit_lag"], warm), warm["x"]
+    return model, model.setup(start.theta, start.speed, warm["sides"], warm["laws"], warm["exit_lag"], warm), warm["x"]
 
 
 def test_restarts_move_the_exits_and_windows_as_documented():
