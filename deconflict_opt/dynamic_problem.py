@@ -68,6 +68,8 @@ class ChoiceStart:
     speed: np.ndarray
     sides: tuple[int, ...]
     laws: tuple[str, ...]
+    x: np.ndarray | None = None
+    """The solver's start when the choice has the answer's variables: the answer's, with this θ and speed."""
 
 
 LAW_NAMES = {"hold": "none", "active": "active", "passive": "passive", "ramp_down": "decel", "ramp_up": "accel"}
@@ -171,26 +173,43 @@ class DynamicModel:
     def neighbours(self, setup: SolveSetup, motion: dict, sides: tuple[int, ...]) -> list[ChoiceStart]:
         """Starts of the discrete choices one change away from an answer's (its ``setup``, ``motion``
         and passing ``sides``): another speed law of one UAV, another course interval (direction or
-        window) of one UAV, the other side of one row; each from the answer's motion made to fit."""
+        window) of one UAV, the other side of one row; each from the answer's motion made to fit, and
+        from the answer's solution (exits and windows too) where the choice has the same variables."""
         theta, speed, laws = motion["theta"], motion["v_e"], tuple(setup.laws)
         names = self.problem.names
         out = []
+
+        def start(label, theta, speed, sides, new):
+            same = all((a == "hold") == (b == "hold") for a, b in zip(laws, new))
+            x = self.placed(setup, motion["x"], theta, speed) if same else None
+            return ChoiceStart(label, theta, speed, sides, new, x)
+
         for i in range(self.n):
             for law in self.speed_laws(i):
                 if law != laws[i]:
                     new = laws[:i] + (law,) + laws[i + 1:]
-                    out.append(ChoiceStart(f"{names[i]} speed law {law}", theta, self.fitted_speed(i, law, speed),
-                                           sides, new))
+                    out.append(start(f"{names[i]} speed law {law}", theta, self.fitted_speed(i, law, speed), sides, new))
             here = self.interval_of(i, theta[i])
             for interval in self.course_intervals(i):
                 if interval != here:
                     for label, value in self.interval_starts(interval, theta[i]):
                         changed = theta.copy()
                         changed[i] = value
-                        out.append(ChoiceStart(f"{names[i]} course {label}", changed, speed, sides, laws))
+                        out.append(start(f"{names[i]} course {label}", changed, speed, sides, laws))
         for q in range(len(sides)):
             flipped = sides[:q] + (3 - sides[q],) + sides[q + 1:]
-            out.append(ChoiceStart(f"{self.problem.row_names[q]} side {flipped[q]}", theta, speed, flipped, laws))
+            out.append(start(f"{self.problem.row_names[q]} side {flipped[q]}", theta, speed, flipped, laws))
+        return out
+
+    @staticmethod
+    def placed(setup: SolveSetup, x, theta, speed) -> np.ndarray:
+        """A solution ``x`` of ``setup`` with its course changes and evasion speeds set to ``theta``, ``speed``."""
+        out = np.array(x, dtype=float)
+        for k, (i, name) in enumerate(setup.nlp.structure.variables):
+            if name == "theta":
+                out[k] = theta[i]
+            elif name == "v_e":
+                out[k] = speed[i] / setup.scale[k]
         return out
 
     def every_choice(self, motion: dict) -> list[ChoiceStart]:
@@ -286,7 +305,10 @@ class DynamicModel:
             rows["side_f"] = np.array(choice[2])
             return SolveSetup(nlp, np.clip(previous["x"], lbx, ubx), pack(rows, previous["p"][-1]), lbx, ubx,
                               (structure, windows, tuple(rows["side_f"]), exit_lag), laws, scale)
-        x0 = self._exit_guess(nlp, structure, x0, pack(rows), exit_lag)
+        if previous is not None and previous.get("variables") == structure.variables:
+            x0 = np.clip(previous["x"], lbx, ubx)  # another choice's solution, in the same variables
+        else:
+            x0 = self._exit_guess(nlp, structure, x0, pack(rows), exit_lag)
         finals = []
         for side in (1.0, -1.0):  # the final legs' side: the one with the smaller margin at the start
             g = np.array(nlp.constraints(x0, pack(dict(rows, side_f=np.full(len(rows["d"]), side))))).ravel()

@@ -113,7 +113,7 @@ def objective_scale(f0: float, unit: float) -> float:
 
 def warm_choice(previous: dict | None, structure) -> tuple | None:
     """The setup key (structure first) of a Resolution's warm data when it is of ``structure``, else None."""
-    if previous is None or previous["key"][1][0] != structure:
+    if previous is None or "key" not in previous or previous["key"][1][0] != structure:
         return None
     return previous["key"][1]
 

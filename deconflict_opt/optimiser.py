@@ -51,10 +51,6 @@ RESTART_ROUNDS = 3
 """Rounds of restarts of the best answer (:meth:`_DynamicSearch.restart_round`): another round follows
 one that found a cheaper optimum, from that one (campaign seed 629: IPOPT's first round found 0.475980,
 its second the SQP's 0.475975)."""
-RESTART_SPAN = 0.05
-"""A round of restarts moves the best answer of every discrete choice whose best is within this share of
-the cheapest's (a choice has local optima: Figure 9's active-active braking, 0.2 % dearer than the
-passive-active at its first optimum, holds the cheapest)."""
 RESTART_GAIN = 1e-9
 """Relative drop of the best objective by which a round of restarts counts as having found a cheaper one."""
 MAX_SIDE_ROWS = 3
@@ -683,18 +679,17 @@ class _DynamicSearch(_Search):
         motion, sides, setup = best.motion, best.sides, best.setup
         suffix = "" if round_ == 1 else f" (round {round_})"
         for start in self.model.neighbours(setup, motion, sides):  # (distinct: a choice has local optima)
+            solution = None if start.x is None else {"variables": setup.nlp.structure.variables, "x": start.x}
             self.attempt(start.label + suffix, start.theta, start.speed, dict(enumerate(start.sides)),
-                         True, start.laws, setup.key[-1])
+                         True, start.laws, setup.key[-1], previous=solution)
 
     def restart_round(self, suffix: str) -> None:
-        """The best answers of the choices near the cheapest (:meth:`close_choices`) solved again with the windows
-        reset to their transients, then those answers moved (:meth:`.DynamicModel.restarts`): a choice
-        has local optima, and a close one's best may lie below the cheapest's. ``suffix``
-        ends their labels."""
-        for answer in self.close_choices():
+        """The best answer solved again with the windows reset to its transients, then that one's answer
+        moved (:meth:`.DynamicModel.restarts`); ``suffix`` ends their labels."""
+        for answer in self.cheapest_choices(1):
             self.restart(answer, "windows reset to the transients" + suffix,
                          self.model.tight_windows(answer.setup, answer.motion["x"]))
-        for answer in self.close_choices():
+        for answer in self.cheapest_choices(1):
             for label, x, theta in self.model.restarts(answer.setup, answer.motion):
                 self.restart(answer, label + suffix, x, theta)
 
@@ -717,11 +712,6 @@ class _DynamicSearch(_Search):
         for answer in sorted(self.answers, key=lambda a: a.objective):
             best.setdefault(answer.choice, answer)
         return list(best.values())[:count]
-
-    def close_choices(self) -> list:
-        """The best answer of each discrete choice whose best is within :data:`RESTART_SPAN` of the cheapest."""
-        choices = self.cheapest_choices(len(self.answers))
-        return [a for a in choices if a.objective <= choices[0].objective * (1.0 + RESTART_SPAN)]
 
     def rescue(self, starts) -> None:
         """The recovery search of the instantaneous model from the starts (max-min separation), and the
