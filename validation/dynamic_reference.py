@@ -20,7 +20,8 @@ speed-only, the first UAV turn-only, the last UAV non-cooperative (it neither tu
 
 ``python -m validation.dynamic_reference [--count 12] [--first 0] [--workers 2] [--starts 4]
 [--out CSV] [--summary TXT]`` prints the summary and writes it (default
-``validation/results/dynamic_reference.txt``); ``--out`` writes one row per case as it is solved.
+``validation/results/dynamic_reference.txt``); ``--out`` writes one row per case as its encounter is done (in any order), and the summary is
+rewritten after each encounter, so that an interrupted campaign keeps what it has.
 """
 
 from __future__ import annotations
@@ -30,9 +31,8 @@ import csv
 import math
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field, replace
-from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -245,30 +245,41 @@ def row(case: Case) -> list:
 
 
 def campaign(count: int, first: int = 0, workers: int = 1, starts_per_case: int = RANDOM_STARTS,
-             out: str | None = None) -> list[Case]:
-    """Run seeds ``first .. first + count - 1`` (on ``workers`` processes), in seed order, with a progress
-    bar; each case's rows are appended to the CSV ``out`` as soon as its seed is done."""
+             out: str | None = None, summary_path: str | None = None) -> list[Case]:
+    """Run seeds ``first .. first + count - 1`` on ``workers`` processes, with a progress bar.
+
+    As each seed is done (in any order) its rows are appended to the CSV ``out`` and the summary of
+    every case so far is written to ``summary_path``, so that an interrupted campaign keeps its results.
+    Returns the cases in seed order.
+    """
     from tqdm import tqdm
 
-    one = partial(run, count=starts_per_case)
-    seeds = range(first, first + count)
-    writer, handle = None, None
-    if out:
-        handle = open(out, "w", newline="")
-        writer = csv.writer(handle)
+    cases: list[Case] = []
+    handle = open(out, "w", newline="") if out else None
+    writer = csv.writer(handle) if handle else None
+    if writer:
         writer.writerow(HEADER)
-    cases = []
     try:
         with ProcessPoolExecutor(max(1, workers)) as pool:
-            for result in tqdm(pool.map(one, seeds), total=count, desc="encounters", file=sys.stderr):
+            jobs = [pool.submit(run, seed, starts_per_case) for seed in range(first, first + count)]
+            for job in tqdm(as_completed(jobs), total=count, desc="encounters", file=sys.stderr):
+                result = job.result()
                 cases.extend(result)
                 if writer:
                     writer.writerows(row(c) for c in result)
                     handle.flush()
+                if summary_path:
+                    Path(summary_path).write_text(summary(_ordered(cases), starts_per_case) + "\n")
     finally:
         if handle:
             handle.close()
-    return cases
+    return _ordered(cases)
+
+
+def _ordered(cases: list[Case]) -> list[Case]:
+    """Cases by seed, then by method in :data:`METHODS`' order."""
+    order = list(METHODS)
+    return sorted(cases, key=lambda c: (c.seed, order.index(c.method)))
 
 
 def summary(cases: list[Case], starts_per_case: int) -> str:
@@ -324,7 +335,7 @@ def arguments(argv=None) -> argparse.Namespace:
 
 def main(argv=None) -> int:
     args = arguments(argv)
-    cases = campaign(args.count, args.first, args.workers, args.starts, args.out)
+    cases = campaign(args.count, args.first, args.workers, args.starts, args.out, args.summary)
     text = summary(cases, args.starts)
     Path(args.summary).write_text(text + "\n")
     print(text)
