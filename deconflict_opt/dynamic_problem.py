@@ -33,6 +33,9 @@ ENTRY_CAP_SHARE = 0.8
 time before which no pair can close to d (their bound in the NLP is that whole time)."""
 EXIT_MOVES = (("earlier", 0.8), ("earlier", 0.9), ("earlier", 0.95), ("later", 1.05), ("first", 0.95), ("closer", 0.5))
 """How :meth:`DynamicModel.restarts` moves an answer's exits (:meth:`DynamicModel.moved_exits`)."""
+LAW_START_STEP = 0.02
+"""A UAV that held its speed starts a braking law this share below it (from the programme speed
+itself, where the law's transient has no length, IPOPT stayed there: seed 0's fixed wing)."""
 BARELY_TURNS = 1e-3
 """Course change (rad) below which a UAV of an answer is tried turning the other way too
 (:meth:`DynamicModel.other_ways`) ..."""
@@ -68,8 +71,9 @@ class ChoiceStart:
     speed: np.ndarray
     sides: tuple[int, ...]
     laws: tuple[str, ...]
-    x: np.ndarray | None = None
-    """The solver's start when the choice has the answer's variables: the answer's, with this θ and speed."""
+    values: dict | None = None
+    """The start of the solver's variables, physical, by (UAV, name) (the windows' by (-1, name)): an
+    answer's, with this θ and speed; a variable of the choice's NLP not among them starts as the guess."""
 
 
 LAW_NAMES = {"hold": "none", "active": "active", "passive": "passive", "ramp_down": "decel", "ramp_up": "accel"}
@@ -173,16 +177,15 @@ class DynamicModel:
     def neighbours(self, setup: SolveSetup, motion: dict, sides: tuple[int, ...]) -> list[ChoiceStart]:
         """Starts of the discrete choices one change away from an answer's (its ``setup``, ``motion``
         and passing ``sides``): another speed law of one UAV, another course interval (direction or
-        window) of one UAV, the other side of one row; each from the answer's motion made to fit, and
+        window) of one UAV (with the answer's sides, and with the sides its start is beyond), the other
+        side of one row; each from the answer's motion made to fit, and
         from the answer's solution (exits and windows too) where the choice has the same variables."""
         theta, speed, laws = motion["theta"], motion["v_e"], tuple(setup.laws)
         names = self.problem.names
         out = []
 
         def start(label, theta, speed, sides, new):
-            same = all((a == "hold") == (b == "hold") for a, b in zip(laws, new))
-            x = self.placed(setup, motion["x"], theta, speed) if same else None
-            return ChoiceStart(label, theta, speed, sides, new, x)
+            return ChoiceStart(label, theta, speed, sides, new, self.named(setup, motion["x"], theta, speed))
 
         for i in range(self.n):
             for law in self.speed_laws(i):
@@ -196,20 +199,20 @@ class DynamicModel:
                         changed = theta.copy()
                         changed[i] = value
                         out.append(start(f"{names[i]} course {label}", changed, speed, sides, laws))
+                        beyond = self.problem.sides_at(changed, speed)  # (turning the other way passes others
+                        if beyond != sides:                               # on their other side)
+                            out.append(start(f"{names[i]} course {label}, sides {beyond}", changed, speed, beyond, laws))
         for q in range(len(sides)):
             flipped = sides[:q] + (3 - sides[q],) + sides[q + 1:]
             out.append(start(f"{self.problem.row_names[q]} side {flipped[q]}", theta, speed, flipped, laws))
         return out
 
-    @staticmethod
-    def placed(setup: SolveSetup, x, theta, speed) -> np.ndarray:
-        """A solution ``x`` of ``setup`` with its course changes and evasion speeds set to ``theta``, ``speed``."""
-        out = np.array(x, dtype=float)
-        for k, (i, name) in enumerate(setup.nlp.structure.variables):
-            if name == "theta":
-                out[k] = theta[i]
-            elif name == "v_e":
-                out[k] = speed[i] / setup.scale[k]
+    def named(self, setup: SolveSetup, x, theta, speed) -> dict:
+        """A solution ``x`` of ``setup`` by (UAV, name), physical, with the course changes and evasion
+        speeds of every UAV set to ``theta`` and ``speed``."""
+        out = {var: float(v * s) for var, v, s in zip(setup.nlp.structure.variables, x, setup.scale)}
+        out.update({(i, "theta"): float(theta[i]) for i in range(self.n)})
+        out.update({(i, "v_e"): float(speed[i]) for i in range(self.n)})
         return out
 
     def every_choice(self, motion: dict) -> list[ChoiceStart]:
@@ -264,6 +267,8 @@ class DynamicModel:
             out[i] = min(max(out[i], PASSIVE_FLOOR * v0), v0)
         elif law != "hold":
             out[i] = min(out[i], v0)
+        if law not in ("hold", "ramp_up") and out[i] >= v0:  # (a braking law at V_e = V0 is flat in V_e)
+            out[i] = max(PASSIVE_FLOOR, 1.0 - LAW_START_STEP) * v0
         return out
 
     def kinds(self, laws) -> tuple:
@@ -305,8 +310,9 @@ class DynamicModel:
             rows["side_f"] = np.array(choice[2])
             return SolveSetup(nlp, np.clip(previous["x"], lbx, ubx), pack(rows, previous["p"][-1]), lbx, ubx,
                               (structure, windows, tuple(rows["side_f"]), exit_lag), laws, scale)
-        if previous is not None and previous.get("variables") == structure.variables:
-            x0 = np.clip(previous["x"], lbx, ubx)  # another choice's solution, in the same variables
+        if previous is not None and "values" in previous:  # another choice's solution, by name
+            named = previous["values"]
+            x0 = np.clip(np.array([named.get(v, b[2]) for v, b in zip(structure.variables, bounds)]) / scale, lbx, ubx)
         else:
             x0 = self._exit_guess(nlp, structure, x0, pack(rows), exit_lag)
         finals = []

@@ -554,14 +554,16 @@ class _Search:
         start is ``distinct`` (a different local optimum of the same choice; a start from ``previous``
         is told apart by its solution too). ``from_warm`` starts the solver from the warm Resolution's
         solution instead of the start; ``previous`` (warm data: key, x, p, and the multipliers
-        lam_g and lam_x if any) from its own, with its multipliers when the NLP is the same.
+        lam_g and lam_x if any) from its own, with its multipliers when the NLP is the same, or
+        (``values``: another choice's solution by variable, :attr:`.ChoiceStart.values`) from that.
         """
         problem = self.problem
         sides = tuple(forced.get(q, side) for q, side in enumerate(problem.sides_at(theta, speed)))
         setup = self.prepare(theta, speed, sides, laws, exit_lag, self.warm if from_warm else previous)
         if from_warm and warm_choice(self.warm, setup.key[0]) is None:
             return  # the warm Resolution is of another NLP structure: nothing to start from
-        origin = () if previous is None else (tuple(np.round(previous["x"], 9)),)
+        origin = () if previous is None else (tuple(np.round(previous["x"], 9)) if "x" in previous else
+                                              tuple(sorted((k, round(v, 9)) for k, v in previous["values"].items())),)
         key = (sides, setup.key) + ((tuple(np.round(theta, 9)), tuple(np.round(speed, 9))) + origin if distinct else ())
         if key in self.seen:
             return
@@ -679,9 +681,8 @@ class _DynamicSearch(_Search):
         motion, sides, setup = best.motion, best.sides, best.setup
         suffix = "" if round_ == 1 else f" (round {round_})"
         for start in self.model.neighbours(setup, motion, sides):  # (distinct: a choice has local optima)
-            solution = None if start.x is None else {"variables": setup.nlp.structure.variables, "x": start.x}
             self.attempt(start.label + suffix, start.theta, start.speed, dict(enumerate(start.sides)),
-                         True, start.laws, setup.key[-1], previous=solution)
+                         True, start.laws, setup.key[-1], previous={"values": start.values})
 
     def restart_round(self, suffix: str) -> None:
         """The best answer solved again with the windows reset to its transients, then that one's answer
