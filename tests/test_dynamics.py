@@ -527,3 +527,19 @@ def test_both_methods_reach_figure_9s_cheapest_braking():
         assert res.objective == pytest.approx(2.8894292784, rel=1e-8), method
         assert [m.braking for m in res.manoeuvres] == ["active", "none"]  # (UAV2 ends at its programme speed)
         assert res.verify().ok
+
+
+@pytest.mark.parametrize("method", ["ipopt", "sqp"])
+@pytest.mark.parametrize("seed, reference", [(0, 0.00306623453), (11, 1.66880619)])
+def test_the_search_reaches_the_reference_campaigns_cheaper_answers(seed, reference, method):
+    """Reference campaign encounters where warm-started solves found cheaper verified answers than the
+    search's own: seed 0 (2 fixed wings), where U0 brakes actively from its programme speed (IPOPT stayed
+    at V_e = V0); seed 11 (3 'paper' UAVs, U0 speed-only), where U1 turns the other way (-27.7°, not
+    +51.7°) and passes the others on their other sides (3.5 times cheaper)."""
+    from validation.dynamic_reference import case_encounter
+
+    enc = case_encounter(seed)
+    res = dc.solve(enc, method=method, qp_solver="daqp")
+    assert res.status is dc.Status.OPTIMAL
+    assert res.objective <= reference * (1 + 1e-6)
+    assert res.verify().ok
