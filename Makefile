@@ -15,8 +15,8 @@ $(STAMP): pyproject.toml
 run: $(STAMP)  ## the main job: solve the paper's three-UAV example with the optimiser, figures to figures/
 	$(VENV)/bin/deconflict solve examples/three_uav.toml --plot figures
 
-test: $(STAMP)  ## the whole test suite
-	$(PY) -m pytest
+test: $(STAMP)  ## the whole test suite, on every core (its dynamic solves take most of it)
+	$(PY) -m pytest -n auto --dist worksteal
 
 bench: $(STAMP)  ## the benchmarks; figures go to benchmarks/results/
 	$(PY) -m benchmarks.analytic
