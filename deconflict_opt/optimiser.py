@@ -55,6 +55,9 @@ RESTART_GAIN = 1e-9
 """Relative drop of the best objective by which a round of restarts counts as having found a cheaper one."""
 MAX_SIDE_ROWS = 3
 """Constraint rows up to which, when no start gives an optimum, every combination of passing sides is tried."""
+MAX_REFINEMENTS = 40
+"""Solves of the refinements of the best answer (braking modes, exit guesses, restarts, neighbours) at
+most: a budget that bounds a solve's time (the neighbour rounds of three UAVs can ask for 150)."""
 NEIGHBOUR_ROUNDS = 4
 """Rounds of the search over the discrete choices next to the best answer's (:meth:`_DynamicSearch.neighbour_round`):
 another round follows one that found a cheaper optimum, from that one."""
@@ -507,6 +510,8 @@ class _Search:
         self.seen: set = set()
         self.iterations, self.solve_time, self.build_time = 0, 0.0, 0.0
         self.recovery = None
+        self.limit = math.inf
+        """Solves after which :meth:`attempt` solves no more (the refinements' budget)."""
 
     def run(self, starts):
         """Every start, both sides of the worst pair, and the recovery if nothing separated came out;
@@ -558,6 +563,8 @@ class _Search:
         (``values``: another choice's solution by variable, :attr:`.ChoiceStart.values`) from that.
         """
         problem = self.problem
+        if len(self.tried) >= self.limit:
+            return
         sides = tuple(forced.get(q, side) for q, side in enumerate(problem.sides_at(theta, speed)))
         setup = self.prepare(theta, speed, sides, laws, exit_lag, self.warm if from_warm else previous)
         if from_warm and warm_choice(self.warm, setup.key[0]) is None:
@@ -621,6 +628,7 @@ class _DynamicSearch(_Search):
 
     def run(self, starts):
         best = super().run(starts) or self.every_side(starts)
+        self.limit = len(self.tried) + MAX_REFINEMENTS
         if best is not None:  # every braking mode of the UAVs that brake, at the best answer's sides
             motion, sides, setup = best.motion, best.sides, best.setup
             braking = [i for i, law in enumerate(setup.laws) if law in ("active", "passive")]
@@ -639,14 +647,9 @@ class _DynamicSearch(_Search):
                 for lag in lags:
                     self.attempt(f"choice {answer.sides}, exit guess × {lag:g}", answer.motion["theta"],
                                  answer.motion["v_e"], dict(enumerate(answer.sides)), False, answer.setup.laws, lag)
-            self.restart_rounds()
-            moved = False  # the choices next to the best while that moves, then its restarts, while they pay
+            # the choices next to the best while that moves, then its restarts, while they pay
             for round_ in range(1, NEIGHBOUR_ROUNDS + 1):
-                if self.cheaper(self.neighbour_round, round_):
-                    moved = True
-                elif moved and self.restart_rounds():
-                    moved = False
-                else:
+                if not self.cheaper(self.neighbour_round, round_) and not self.restart_rounds():
                     break
             best = self.best()
         return best
