@@ -21,7 +21,7 @@ def _public(module):
     return [(name, getattr(module, name)) for name in module.__all__]
 
 
-@pytest.mark.parametrize("name,obj", _public(deconflict_opt) + _public(analytic), ids=lambda x: str(x)[:40])
+@pytest.mark.parametrize("name,obj", _public(deconflict_opt) + _public(analytic), ids=lambda x: x if isinstance(x, str) else type(x).__name__)
 def test_every_public_name_is_documented(name, obj):
     if inspect.ismodule(obj) or inspect.isclass(obj) or callable(obj):
         assert inspect.getdoc(obj), f"{name} has no docstring"
