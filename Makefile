@@ -16,7 +16,7 @@ run: $(STAMP)  ## the main job: solve the paper's three-UAV example with the opt
 	$(VENV)/bin/deconflict solve examples/three_uav.toml --plot figures
 
 test: $(STAMP)  ## the whole test suite, on every core (its dynamic solves take most of it)
-	$(PY) -m pytest -n auto --dist worksteal
+	PYTHONHASHSEED=0 $(PY) -m pytest -n auto --dist worksteal  # (one hash seed: every worker collects the same parametrised ids)
 
 bench: $(STAMP)  ## the benchmarks; figures go to benchmarks/results/
 	$(PY) -m benchmarks.analytic
