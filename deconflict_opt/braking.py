@@ -1,4 +1,4 @@
-"""Braking laws: speed and distance during a deceleration (DESIGN §3, eq. 54-59).
+"""Braking laws: speed and distance during a deceleration (docs/design.md, braking laws; the paper's eq. 54-59).
 
 The drag is quadratic, ``mu * V**2``; active braking adds reverse thrust
 ``mu * v_p**2``. With ``k = mu / mass``:

@@ -14,7 +14,7 @@ which rises monotonically to ``K0 + θ`` without overshoot; ``R(u) = u⁺`` with
 
 **Speed.** From the braking onset ``t_b`` the speed follows the braking law down to the evasion speed
 ``V_e`` — active (drag plus reverse thrust, ``m V' = -μ (V² + v_p²)``) or passive (``m V' = -μ V²``),
-DESIGN §3 eq. (54)-(59) — or, for a vehicle without a braking model, falls at ``a``; a speed increase
+docs/design.md (braking laws, eq. (54)-(59)) — or, for a vehicle without a braking model, falls at ``a``; a speed increase
 rises at ``a``.
 
 **Exit section.** At the exit time ``X`` the reverse turn command (``-σω`` for ``c`` s) brings the course

@@ -35,7 +35,7 @@ from .units import G0, KNOT
 
 @dataclass(frozen=True)
 class Braking:
-    """Parameters of the braking laws (DESIGN §3).
+    """Parameters of the braking laws (docs/design.md, braking laws).
 
     Attributes
     ----------
