@@ -1,4 +1,4 @@
-"""Angle wrapping and arc-set arithmetic on the circle (deconflict_opt.angles, DESIGN §2).
+"""Angle wrapping and arc-set arithmetic on the circle (deconflict_opt.angles, docs/design.md, conventions).
 
 The arc-set properties are checked against two models that share no code with the library:
 

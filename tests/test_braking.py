@@ -70,7 +70,7 @@ def make(mode, v0, v_target, mass, mu, v_p) -> BrakingProfile:
 
 
 def acceleration(p: BrakingProfile, v):
-    """dV/dt of the ODE (DESIGN §3)."""
+    """dV/dt of the ODE (docs/design.md, braking laws)."""
     thrust = p.v_p ** 2 if p.mode is BrakingMode.ACTIVE else 0.0
     return -p.mu / p.mass * (v * v + thrust)
 

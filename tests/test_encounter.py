@@ -1,4 +1,4 @@
-"""Encounters as validated, frozen data (deconflict_opt.encounter, DESIGN §2).
+"""Encounters as validated, frozen data (deconflict_opt.encounter, docs/design.md, conventions).
 
 Convention under test: bearing α from UAV 1 to UAV 2, ``p2 - p1 = D (sin α, cos α)``; velocity
 ``v = V (sin K, cos K)``; x east, y north; degrees in [0, 360) at the API.
@@ -43,7 +43,7 @@ def ang_diff(a: float, b: float) -> float:
 
 
 def cpa_distance(rx: float, ry: float, ux: float, uy: float) -> float:
-    """Closest approach of straight-line motion (DESIGN §3), written independently of the library."""
+    """Closest approach of straight-line motion (docs/design.md, braking laws), written independently of the library."""
     uu = ux * ux + uy * uy
     t = 0.0 if uu == 0.0 else max(0.0, -(rx * ux + ry * uy) / uu)
     return math.hypot(rx + ux * t, ry + uy * t)
@@ -253,7 +253,7 @@ def test_relative_state_reproduces_paper_figure_7():
     # alpha = 90, D = 3 mi, V1 = 15 kn, V2 = 20 kn, K1 = 45, K2 = 315: paper says min D = 0.42 mi.
     p = Pair(90.0, 3 * NMI, 45.0, 15 * KNOT, 315.0, 20 * KNOT, 1 * NMI)
     assert cpa_distance(*p.relative_state()) / NMI == pytest.approx(0.42, abs=PAPER_ROUNDING_NMI)
-    # DESIGN §3 errata: the paper's "optimal" courses (63, 323) give 1.018 mi.
+    # docs/design.md, braking laws errata: the paper's "optimal" courses (63, 323) give 1.018 mi.
     q = p.with_motion(course1_deg=63.0, course2_deg=323.0)
     assert cpa_distance(*q.relative_state()) / NMI == pytest.approx(1.018, abs=DESIGN_ROUNDING_NMI)
 

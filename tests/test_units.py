@@ -1,4 +1,4 @@
-"""Unit constants: the paper's miles and knots written in SI (DESIGN §2)."""
+"""Unit constants: the paper's miles and knots written in SI (docs/design.md, conventions)."""
 
 from __future__ import annotations
 
