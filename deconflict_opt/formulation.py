@@ -332,9 +332,10 @@ class CompiledNLP:
         opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-10,
                 "ipopt.constr_viol_tol": 1e-12, "ipopt.bound_relax_factor": 0.0,
                 "ipopt.max_iter": 200, "ipopt.mu_strategy": "adaptive", **(extra or {})}
-        if warm:
-            opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-9,
-                         "ipopt.warm_start_mult_bound_push": 1e-9, "ipopt.mu_init": 1e-6})
+        if warm:  # (pushes of 1e-9 left a start at its own optimum, 1e-12 outside a constraint, no room inside:
+            # IPOPT called the paper vehicles' Figure 7 re-plan infeasible; 1e-6 re-converges)
+            opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
+                         "ipopt.warm_start_mult_bound_push": 1e-6, "ipopt.mu_init": 1e-6})
         return ca.nlpsol("ipopt_warm" if warm else "ipopt_monotone" if extra else "ipopt", "ipopt",
                          {"x": self._x, "p": self._p, "f": self._f, "g": self._g}, opts)
 

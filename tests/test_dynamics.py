@@ -211,9 +211,7 @@ def _nudged(enc, metres, seed=0):
                                      u.speed, u.vehicle) for u in enc.uavs), enc.d_min)
 
 
-@pytest.mark.parametrize("method", [pytest.param("ipopt", marks=pytest.mark.xfail(
-    reason="known regression of the neighbour search: IPOPT's re-plan of its own answer's choice did not converge "
-           "(24 starts: the full enumeration ran); open in issue 16's notes")), "sqp"])
+@pytest.mark.parametrize("method", ["ipopt", "sqp"])
 def test_replanning_keeps_the_choice_and_matches_the_full_enumeration(fig7, fig7_solved, method):
     first = fig7_solved[method]
     same = dc.solve(fig7, method=method, warm_start=first, keep_choice=True)

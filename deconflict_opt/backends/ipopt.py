@@ -22,16 +22,30 @@ STATUS = {
 
 
 def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None) -> BackendResult:
-    """One IPOPT solve of ``min f(x, p) s.t. g(x, p) <= ubg, lbx <= x <= ubx``; when the adaptive
-    barrier runs out of iterations, a second try from x0 with a small fixed (monotone) barrier."""
-    warm = lam_g0 is not None and lam_x0 is not None
-    first = _run(nlp.ipopt(warm), nlp, x0, p, lbx, ubx, ubg, lam_g0 if warm else None, lam_x0 if warm else None)
-    if first.status is not Status.ITERATION_LIMIT:
-        return first
-    second = _run(nlp.ipopt(False, monotone=True), nlp, x0, p, lbx, ubx, ubg, None, None)
-    return dataclasses.replace(second, iterations=first.iterations + second.iterations,
-                               solve_time=first.solve_time + second.solve_time,
-                               reason=f"adaptive barrier: {first.reason}; monotone: {second.reason}")
+    """One IPOPT solve of ``min f(x, p) s.t. g(x, p) <= ubg, lbx <= x <= ubx``.
+
+    A warm start (multipliers given) that does not end optimal is tried again cold from x0: at a
+    previous optimum a hair outside a constraint, the warm barrier can call the problem infeasible
+    where the cold one converges at once. When the adaptive barrier runs out of iterations, a last
+    try from x0 with a small fixed (monotone) barrier."""
+    tries: dict[str, BackendResult] = {}
+    if lam_g0 is not None and lam_x0 is not None:
+        tries["warm start"] = _run(nlp.ipopt(True), nlp, x0, p, lbx, ubx, ubg, lam_g0, lam_x0)
+    if not tries or tries["warm start"].status is not Status.OPTIMAL:
+        tries["adaptive barrier"] = _run(nlp.ipopt(False), nlp, x0, p, lbx, ubx, ubg, None, None)
+        if tries["adaptive barrier"].status is Status.ITERATION_LIMIT:
+            tries["monotone"] = _run(nlp.ipopt(False, monotone=True), nlp, x0, p, lbx, ubx, ubg, None, None)
+    return _combined(tries)
+
+
+def _combined(tries: dict[str, BackendResult]) -> BackendResult:
+    """The last try, with the iterations and time of all and each one's words."""
+    last = list(tries.values())[-1]
+    if len(tries) == 1:
+        return last
+    return dataclasses.replace(last, iterations=sum(t.iterations for t in tries.values()),
+                               solve_time=sum(t.solve_time for t in tries.values()),
+                               reason="; ".join(f"{name}: {t.reason}" for name, t in tries.items()))
 
 
 def _run(solver, nlp, x0, p, lbx, ubx, ubg, lam_g0, lam_x0) -> BackendResult:
