@@ -466,13 +466,15 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
             "sides": sides, "laws": setup.laws or None, "exit_lag": setup.key[-1] if model else 1.0, "p": setup.p}
     if model:
         motion["closest"] = model.closest(setup, motion)
-        return _dynamic_resolution(problem, motion, objective, stats, tried, warm)
+        return dynamic_resolution(problem, motion, objective, stats, tried, warm)
     k, sp = motion
     return _resolution(problem, Status.OPTIMAL, "", k, sp, objective, stats, tried, warm)
 
 
-def _dynamic_resolution(problem, motion, objective, stats, alternatives, warm) -> Resolution:
-    """The Resolution of a dynamic answer; separations as planned (``verify()`` flies them independently)."""
+def dynamic_resolution(problem, motion, objective, stats, alternatives, warm=None) -> Resolution:
+    """The Resolution of a dynamic answer (``motion``: :meth:`.DynamicModel.motion`'s commands, with the
+    ``closest`` approaches of :meth:`.DynamicModel.closest`); separations as planned (``verify()`` flies
+    them independently)."""
     from .dynamic_problem import LAW_NAMES
 
     enc = problem.encounter
@@ -490,7 +492,7 @@ def _dynamic_resolution(problem, motion, objective, stats, alternatives, warm) -
     pairs = len(problem.structure.pairs)
     return Resolution(Status.OPTIMAL, "", enc, tuple(manoeuvres), tuple(rows[:pairs]),
                       dict(zip(names, motion["time_loss"].tolist())), float(objective), stats, tuple(alternatives),
-                      problem.speed_bounds, problem.limits.max_course_change_deg, tuple(rows[pairs:]), warm,
+                      problem.speed_bounds, problem.limits.max_course_change_deg, tuple(rows[pairs:]), warm or {},
                       dict(zip(names, motion["offset"].tolist())), True)
 
 
