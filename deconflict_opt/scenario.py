@@ -257,6 +257,8 @@ def _position(f: _File, path: str, entry: dict, earlier: list[UAV]) -> tuple[flo
 
 
 def _uav(f: _File, path: str, entry: dict, earlier: list[UAV], default_vehicle: Vehicle) -> UAV:
+    # checked here, not by UAV(...) below: its errors are reported against the whole entry (with its speed)
+    name = f.build(f"{path}.name", _checks.text, "UAV.name", entry["name"])
     x, y = _position(f, path, entry, earlier)
     vehicle = _vehicle(f, f"{path}.vehicle", entry["vehicle"]) if "vehicle" in entry else default_vehicle
     flags = {}
@@ -268,7 +270,7 @@ def _uav(f: _File, path: str, entry: dict, earlier: list[UAV], default_vehicle: 
         if given:
             raise f.error(path, f"cooperative = false contradicts {given[0]} = true")
         flags.update(can_turn=False, can_change_speed=False)
-    return f.build(path, UAV, entry["name"], x, y, f.number(f"{path}.course_deg", entry["course_deg"]),
+    return f.build(path, UAV, name, x, y, f.number(f"{path}.course_deg", entry["course_deg"]),
                    f.quantity(f"{path}.speed", entry["speed"], SPEED_UNITS), vehicle,
                    can_turn=flags.get("can_turn", True), can_change_speed=flags.get("can_change_speed", True),
                    written=f"speed = {entry['speed']!r}")

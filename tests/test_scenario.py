@@ -182,3 +182,13 @@ def test_scenario_checks_its_parts():
     with pytest.raises(TypeError):
         Scenario("x", "", encounter="not an encounter")
     assert Scenario("x", "", enc).weights.course == 1.0
+
+
+@pytest.mark.parametrize("name", ['""', "3"])
+def test_a_bad_uav_name_is_reported_against_the_name(name):
+    # an empty name was reported against the whole entry, with its speed as the value in the file
+    with pytest.raises(InvalidInputError) as exc:
+        parse_scenario(_edit('name = "B"', f"name = {name}"), "bad.toml")
+    message = str(exc.value)
+    assert message.startswith("bad.toml: uav[1].name: ") and name.strip('"') in message, message
+    assert "speed" not in message, message
