@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import math
+import os
 import sys
+import tempfile
 from collections.abc import Mapping, Sequence
 from numbers import Real
+from pathlib import Path
 
 import numpy as np
 
@@ -89,3 +92,20 @@ def motions(field: str, value: object, names: Sequence[str]) -> dict[str, tuple[
             raise InvalidTypeError(f"{where} must be a pair (course_deg, speed), got {motion!r}")
         checked[name] = (real(f"{where}: course_deg", motion[0]), non_negative(f"{where}: speed", motion[1]))
     return checked
+
+
+def writable_folder(field: str, folder: object) -> Path:
+    """``folder`` as a :class:`~pathlib.Path` to a folder that exists (made now, with its parents) and takes
+    a new file: proved by writing one, as permissions alone do not tell (``/proc`` refuses root too)."""
+    if not isinstance(folder, (str, os.PathLike)):
+        raise InvalidTypeError(f"{field} must be a str or path, got {folder!r}")
+    path = Path(folder)
+    if path.exists() and not path.is_dir():
+        raise InvalidInputError(f"{field} {str(path)!r} is a file, not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path, prefix=".write-test-"):
+            pass
+    except OSError as exc:
+        raise InvalidInputError(f"{field} {str(path)!r} cannot be written: {exc.strerror or exc}") from None
+    return path

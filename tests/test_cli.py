@@ -241,3 +241,38 @@ def test_a_uav_that_keeps_its_speed_shows_no_braking_and_no_negative_zero(capsys
     rows = {line.split()[0]: line for line in out.splitlines() if line.startswith("UAV")}
     assert "22.00 → 22.00" in rows["UAV2"] and " none " in rows["UAV2"], rows["UAV2"]
     assert "-0.0" not in out, out
+
+
+# ------------------------------------------------------------ ordinary errors: a message, not a traceback
+
+def _study_file(tmp_path, monkeypatch, edit=("", "")):
+    """A small study file beside its encounter, and the list of the samples solved from now on."""
+    from test_study import STUDY_FILE, _counting, _files
+
+    return _files(tmp_path, STUDY_FILE.replace(*edit) if edit[0] else STUDY_FILE), _counting(monkeypatch)
+
+
+def test_study_out_that_is_a_file_is_exit_2(tmp_path, monkeypatch, capsys):
+    path, solved = _study_file(tmp_path, monkeypatch)
+    (tmp_path / "taken").write_text("not a folder")
+    assert main(["study", str(path), "--out", str(tmp_path / "taken")]) == 2  # was a FileExistsError traceback
+    err = capsys.readouterr().err
+    assert err.startswith("deconflict study: error: out_dir ") and "'" + str(tmp_path / "taken") + "' is a file" in err
+    assert solved == []
+
+
+def test_study_scheduler_that_is_no_address_is_exit_2(tmp_path, monkeypatch, capsys):
+    path, solved = _study_file(tmp_path, monkeypatch)
+    assert main(["study", str(path), "--out", str(tmp_path / "out"), "--scheduler", "nonsense"]) == 2
+    err = capsys.readouterr().err  # was distributed's ValueError traceback
+    assert err.startswith("deconflict study: error: scheduler 'nonsense': cannot connect: "), err
+    assert solved == []
+
+
+def test_study_outputs_typo_is_refused_before_any_solve(tmp_path, monkeypatch, capsys):
+    # (the study file is validated whole when it is read: checked here through the command line)
+    path, solved = _study_file(tmp_path, monkeypatch, ('outputs = ["objective"]', 'outputs = ["objectiv"]'))
+    assert main(["study", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"deconflict study: error: {path}: study.outputs: ") and "'objectiv'" in err
+    assert solved == [] and not (tmp_path / "out").exists()

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..encounter import Encounter
+from .. import _checks
 from ..errors import InvalidInputError, InvalidTypeError
 from ._optional import require
 from .spec import SUMMARY_OUTPUTS, UAV_OUTPUTS, Study, count, sample_seed
@@ -196,7 +197,6 @@ def _open_manifest(study: Study, out: Path, chunk_size: int | None, fmt: str, wo
             "format": fmt, "sampler": study.sampler.value, "parameters": [p.name for p in study.parameters],
             "chunks": {}}
     if old is None:
-        out.mkdir(parents=True, exist_ok=True)
         _write_manifest(out, info)
         return info
     for key in ("fingerprint", "chunk_size", "format"):
@@ -350,11 +350,11 @@ def run_study(study: Study, out_dir, workers: int | None = None, scheduler: str 
     require("pandas")
     if fmt == "parquet":
         require("pyarrow")
+    out = _checks.writable_folder("out_dir", out_dir)  # before connecting or solving: a file there ended in a traceback
     t0 = time.perf_counter()
     engine = "dask" if scheduler is not None or client is not None else "processes" if engines else "serial"
     with _dask_client(scheduler, client) if engine == "dask" else contextlib.nullcontext() as client:
         slots = _slots(client) if engine == "dask" else workers or 1
-        out = Path(out_dir)
         manifest = _open_manifest(study, out, chunk_size, fmt, slots)
         chunk_size = manifest["chunk_size"]
         values = study.sample_values()
@@ -389,7 +389,10 @@ def _dask_client(scheduler: str | None, client):
     if client is not None:
         yield client
         return
-    own = require("distributed").Client(scheduler)
+    try:
+        own = require("distributed").Client(scheduler)
+    except (ValueError, OSError) as exc:  # a malformed address, or no scheduler answering there
+        raise InvalidInputError(f"scheduler {scheduler!r}: cannot connect: {exc}") from None
     try:
         yield own
     finally:
