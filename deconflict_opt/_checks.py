@@ -101,11 +101,11 @@ def writable_folder(field: str, folder: object) -> Path:
         raise InvalidTypeError(f"{field} must be a str or path, got {folder!r}")
     path = Path(folder)
     if path.exists() and not path.is_dir():
-        raise InvalidInputError(f"{field} {str(path)!r} is a file, not a folder")
+        raise InvalidInputError(f"{field}: {str(path)!r} is a file, not a folder")
     try:
         path.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=path, prefix=".write-test-"):
             pass
     except OSError as exc:
-        raise InvalidInputError(f"{field} {str(path)!r} cannot be written: {exc.strerror or exc}") from None
+        raise InvalidInputError(f"{field}: cannot write in the folder {str(path)!r}: {exc.strerror or exc}") from None
     return path

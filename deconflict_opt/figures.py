@@ -20,15 +20,20 @@ Plots use the paper's units: nautical miles (labelled "mi", as the paper does) a
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+from matplotlib.backend_bases import FigureCanvasBase
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
+from . import _checks
 from .angles import arc_intervals
 from .encounter import Encounter, Pair
-from .errors import InvalidTypeError
+from .errors import InvalidInputError, InvalidTypeError
 from .status import Status
 from .units import KNOT, NMI
 from .vehicle import Braking
@@ -39,6 +44,64 @@ GRID = 361
 """Samples per axis of the membership grids (1° in course)."""
 PAPER_FIG7_COURSES_DEG = (63.0, 323.0)
 """The paper's 'optimal' courses of Figure 7 (safe but not the nearest safe point: an erratum)."""
+
+
+FORMATS = tuple(sorted(FigureCanvasBase.get_supported_filetypes()))
+"""The file formats a figure can be saved in, by suffix (``png``, ``svg``, ``pdf``, ...)."""
+
+
+@dataclass(frozen=True)
+class FigureTarget:
+    """Where a command writes its figures (``deconflict solve --plot``, ``deconflict areas --plot``).
+
+    A path with a suffix is one file, in the format the suffix names (:data:`FORMATS`); a command that
+    draws figures of several kinds writes the others beside it, the kind added to its stem
+    (``a.svg``, ``a_bands.svg``). A path without a suffix, or an existing folder, is a folder of PNGs
+    named ``STEM_KIND.png``. Make it with :meth:`check`, which refuses a target that cannot be written
+    before anything is computed.
+
+    Attributes
+    ----------
+    path : Path
+    folder : bool
+        Whether ``path`` is a folder.
+    """
+
+    path: Path
+    folder: bool
+
+    @classmethod
+    def check(cls, field: str, path: str | os.PathLike) -> FigureTarget:
+        """The target ``path`` names, its folder made and proved writable; ``field`` names it in errors.
+
+        Raises
+        ------
+        InvalidInputError
+            An unknown format, or a place that cannot be written (naming ``field`` and the path).
+        """
+        if not isinstance(path, (str, os.PathLike)):
+            raise InvalidTypeError(f"{field} must be a str or path, got {path!r}")
+        path = Path(path)
+        if path.is_dir() or not path.suffix:
+            return cls(_checks.writable_folder(field, path), folder=True)
+        if path.suffix[1:].lower() not in FORMATS:
+            raise InvalidInputError(f"{field} {str(path)!r}: unknown figure format {path.suffix!r}; "
+                                    f"expected one of {', '.join(FORMATS)}")
+        _checks.writable_folder(f"{field} {str(path)!r}", path.parent)
+        if path.exists() and not os.access(path, os.W_OK):
+            raise InvalidInputError(f"{field} {str(path)!r}: cannot write the file: it is read-only")
+        return cls(path, folder=False)
+
+    def main(self, stem: str, kind: str) -> Path:
+        """The path of the command's main figure: the file itself, or ``STEM_KIND.png`` in the folder."""
+        return self.path / f"{stem}_{kind}.png" if self.folder else self.path
+
+    def beside(self, stem: str, kind: str) -> Path:
+        """The path of a figure of another kind: ``STEM_KIND.png`` in the folder, or beside the file with
+        the kind added to its stem (and its format)."""
+        if self.folder:
+            return self.path / f"{stem}_{kind}.png"
+        return self.path.with_name(f"{self.path.stem}_{kind}{self.path.suffix}")
 
 
 def _pair(pair: object) -> Pair:
