@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: run test bench validate clean
+.PHONY: run test bench validate validate-quick clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -31,6 +31,12 @@ validate: $(STAMP)  ## the validation campaigns: the paper's table, the circle p
 	$(PY) -m validation.column --plot validation/figures
 	$(PY) -m validation.dynamic --count 1000 --workers 2 --out validation/results/dynamic.csv
 	$(PY) -m validation.closed_loop --count 500 --workers 2 --out validation/results/closed_loop.csv
+
+validate-quick: $(STAMP)  ## the same campaigns, small (a minute or two): what `deconflict validate` ran
+	$(PY) -m validation.paper
+	$(PY) -m validation.circle --n 3 5
+	$(PY) -m validation.column --models instantaneous
+	$(PY) -m validation.dynamic --count 6
 
 clean:
 	rm -rf $(VENV) build *.egg-info

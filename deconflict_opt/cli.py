@@ -2,12 +2,18 @@
 
 ``deconflict solve FILE.toml`` resolves an encounter file (:mod:`deconflict_opt.scenario`) and prints
 the manoeuvre of every UAV, the separation of every pair and the status (``--json`` for machines,
-``--plot`` for figures); ``deconflict areas FILE.toml --plot PNG`` draws the dangerous areas and bands;
-``deconflict validate`` runs the validation campaigns; ``deconflict study FILE.toml --out DIR`` a
-sensitivity study; ``deconflict example fig7`` the analytic report of one of the paper's encounters.
+``--plot`` for figures); ``deconflict areas FILE.toml --plot FILE`` draws the dangerous areas and bands;
+``deconflict study FILE.toml --out DIR`` a sensitivity study; ``deconflict example fig7`` the analytic
+report of one of the paper's encounters. (The validation campaigns are the repository's, not the
+installed package's: ``make validate``.)
 
-Exit codes: 0 solved (or nothing to do) and verified, 1 no verified manoeuvre (or a failed
-validation), 2 bad input (the message names the file, the field and the value).
+A ``--plot`` path with a suffix is a file in that format (``.png``, ``.svg``, ``.pdf``, ...), any figure
+of another kind written beside it with the kind added to its stem; a path without one is a folder of
+PNGs (:class:`deconflict_opt.figures.FigureTarget`). It is checked before anything is solved.
+
+Exit codes: 0 solved (or nothing to do) and verified, 1 no verified manoeuvre, 2 bad input (the message,
+``deconflict COMMAND: error: ...``, names the file, the field and the value), 141 when the reader of
+the output stopped reading (``| head``; quietly).
 """
 
 from __future__ import annotations
@@ -15,12 +21,17 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
 from .encounter import Pair
 from .errors import DeconflictError, InvalidInputError
 from .units import KNOT, NMI
+
+EXIT_BROKEN_PIPE = 141
+"""Exit code when the reader of standard output stopped reading (``| head``): 128 + SIGPIPE, as a
+shell reports a program that the signal ended."""
 
 EXAMPLES = {
     "fig7": ("Figure 7: α = 90°, D = 3 mi, d_d = 1 mi, K1 = 45°, V1 = 15 kn, K2 = 315°, V2 = 20 kn",
@@ -176,22 +187,27 @@ def _analytic_report(scenario, res) -> str:
     return "\n".join(lines)
 
 
-def _plot_solve(res, target: Path, stem: str) -> list[Path]:
-    """One PNG (a ``.png`` target) or a folder of figures."""
+def _plot_solve(res, target, stem: str) -> list[Path]:
+    """A file: trajectories beside separations; a folder: one figure each, and the bands."""
     from .figures import bands_figure, resolution_figure, separation_figure, trajectories_figure
 
-    if target.suffix.lower() == ".png":
-        target.parent.mkdir(parents=True, exist_ok=True)
-        resolution_figure(res).savefig(target, dpi=110)
-        return [target]
-    target.mkdir(parents=True, exist_ok=True)
+    if not target.folder:
+        resolution_figure(res).savefig(target.path, dpi=110)
+        return [target.path]
     figures = {"trajectories": trajectories_figure(res), "separation": separation_figure(res),
                "bands": bands_figure(res.encounter)}
     paths = []
-    for name, fig in figures.items():
-        paths.append(target / f"{stem}_{name}.png")
+    for kind, fig in figures.items():
+        paths.append(target.beside(stem, kind))
         fig.savefig(paths[-1], dpi=110)
     return paths
+
+
+def _figure_target(path: Path | None):
+    """The ``--plot`` target, refused before any solve if it cannot be written (None: no figures)."""
+    from .figures import FigureTarget
+
+    return None if path is None else FigureTarget.check("--plot", path)
 
 
 def _cmd_solve(args) -> int:
@@ -199,6 +215,7 @@ def _cmd_solve(args) -> int:
     from .scenario import load_scenario
 
     scenario = load_scenario(args.file)
+    target = _figure_target(args.plot)
     if args.method == "analytic":
         from .analytic import resolve_analytic
 
@@ -208,8 +225,8 @@ def _cmd_solve(args) -> int:
     res = solve(scenario.encounter, method=args.method, weights=scenario.weights, limits=scenario.limits)
     check = res.verify()
     print(_json(_solve_json(res, check)) if args.json else _solve_report(scenario, res, check))
-    if args.plot is not None:
-        for path in _plot_solve(res, args.plot, scenario.name):
+    if target is not None:
+        for path in _plot_solve(res, target, scenario.name):
             print(f"wrote {path}", file=sys.stderr if args.json else sys.stdout)
     return 0 if res.status.solved and check.ok else 1
 
@@ -220,44 +237,22 @@ def _cmd_areas(args) -> int:
 
     from .analytic import most_dangerous_pair
 
-    enc = load_scenario(args.file).encounter
+    scenario = load_scenario(args.file)
+    enc = scenario.encounter
     worst = None if args.pair else most_dangerous_pair(enc)
     a, b = (enc.index(n) for n in (args.pair or (worst.first, worst.second)))
     if a == b:
         raise InvalidInputError(f"--pair needs two different UAVs, got {args.pair!r}")
     names = (enc.uavs[a].name, enc.uavs[b].name)
-    args.plot.parent.mkdir(parents=True, exist_ok=True)
-    areas_figure(enc.pair(a, b), names=names).savefig(args.plot, dpi=100)
-    print(f"wrote {args.plot} (pair {names[0]}-{names[1]})")
+    target = _figure_target(args.plot)
+    path = target.main(scenario.name, "areas")
+    areas_figure(enc.pair(a, b), names=names).savefig(path, dpi=100)
+    print(f"wrote {path} (pair {names[0]}-{names[1]})")
     if len(enc.uavs) > 2:
-        bands = args.plot.with_name(f"{args.plot.stem}_bands{args.plot.suffix}")
+        bands = target.beside(scenario.name, "bands")
         bands_figure(enc).savefig(bands, dpi=100)
         print(f"wrote {bands} (bands of all {len(enc.uavs)} UAVs)")
     return 0
-
-
-QUICK = {"paper": None, "circle": ["--n", "3", "5"], "column": ["--models", "instantaneous"],
-         "dynamic": ["--count", "6"]}
-"""Arguments of each validation campaign for ``deconflict validate`` (a minute or so)."""
-FULL = {"paper": None, "circle": [], "column": [], "dynamic": ["--count", "1000", "--workers", "2"]}
-"""The same for ``deconflict validate --full`` (as ``make validate``; the dynamic campaign takes long)."""
-
-
-def _cmd_validate(args) -> int:
-    import importlib
-
-    if Path("validation", "__init__.py").is_file() and str(Path.cwd()) not in sys.path:
-        sys.path.insert(0, str(Path.cwd()))  # the campaigns live in the project, not in the installed package
-    code = 0
-    for name, argv in (FULL if args.full else QUICK).items():
-        try:
-            module = importlib.import_module(f"validation.{name}")
-        except ImportError as exc:
-            raise DeconflictError(f"the validation campaigns are not installed ({exc}); "
-                                  "run from the project's root folder") from exc
-        print(f"\n== validation.{name} {' '.join(argv or [])}", flush=True)
-        code = max(code, module.main() if argv is None else module.main(argv))
-    return code
 
 
 def _cmd_study(args) -> int:
@@ -300,18 +295,17 @@ def _parser() -> argparse.ArgumentParser:
     so.add_argument("file", type=Path, help="encounter file (TOML)")
     so.add_argument("--method", choices=["ipopt", "sqp", "sqpmethod", "analytic"], default="ipopt")
     so.add_argument("--json", action="store_true", help="machine-readable output")
-    so.add_argument("--plot", type=Path, default=None, metavar="PNG_OR_DIR",
-                    help="a .png (trajectories and separations) or a folder (one figure each, and the bands)")
+    so.add_argument("--plot", type=Path, default=None, metavar="FILE_OR_DIR",
+                    help="a file with a suffix (.png, .svg, .pdf, ...: trajectories and separations) or a folder "
+                         "(one PNG per figure, and the bands)")
     so.set_defaults(run=_cmd_solve)
     ar = sub.add_parser("areas", help="draw the dangerous areas and bands of an encounter")
     ar.add_argument("file", type=Path)
-    ar.add_argument("--plot", type=Path, required=True, metavar="PNG")
+    ar.add_argument("--plot", type=Path, required=True, metavar="FILE_OR_DIR",
+                    help="a file (.png, .svg, ...; the bands of all UAVs beside it as FILE_bands) or a folder")
     ar.add_argument("--pair", nargs=2, metavar=("UAV", "UAV"), default=None,
                     help="the pair to draw (default: the most dangerous)")
     ar.set_defaults(run=_cmd_areas)
-    va = sub.add_parser("validate", help="the validation campaigns with their tables (quick by default)")
-    va.add_argument("--full", action="store_true", help="the full campaigns (as make validate; long)")
-    va.set_defaults(run=_cmd_validate)
     st = sub.add_parser("study", help="a sensitivity study")
     st.add_argument("file", type=Path, help="study file (TOML)")
     st.add_argument("--out", type=Path, required=True, metavar="DIR")
@@ -324,12 +318,27 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+def _quiet_stdout() -> None:
+    """Point standard output at the null device: after a closed pipe, so that the interpreter's last
+    flush at exit does not fail again (and print 'Exception ignored ... BrokenPipeError')."""
     try:
-        return args.run(args)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except (OSError, ValueError):  # not a file descriptor (a test's captured output): nothing to flush at exit
+        pass
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = _parser()
+    args = parser.parse_args(argv)
+    try:
+        code = args.run(args)
+        sys.stdout.flush()  # here, not at exit: a reader that stopped (| head) is found while it can be handled
+        return code
+    except BrokenPipeError:
+        _quiet_stdout()
+        return EXIT_BROKEN_PIPE
     except DeconflictError as exc:
-        print(f"deconflict: error: {exc}", file=sys.stderr)
+        print(f"{parser.prog} {args.command}: error: {exc}", file=sys.stderr)
         return 2
 
 

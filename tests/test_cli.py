@@ -186,16 +186,6 @@ def test_no_manoeuvre_is_exit_1(tmp_path, capsys):
     assert "status optimal" not in capsys.readouterr().out
 
 
-def test_validate_runs_the_campaigns(monkeypatch, capsys):
-    from deconflict_opt import cli
-
-    monkeypatch.setattr(cli, "QUICK", {"paper": None, "circle": ["--n", "3", "3", "--methods", "ipopt"]})
-    assert main(["validate"]) == 0
-    out = capsys.readouterr().out
-    assert "== validation.paper" in out and "== validation.circle" in out and "0 failed" in out
-    assert set(cli.FULL) == {"paper", "circle", "column", "dynamic"} and set(cli.QUICK) <= set(cli.FULL)
-
-
 def test_study_options_are_exclusive(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["study", "s.toml", "--out", "d", "--workers", "2", "--scheduler", "tcp://h:1"])
@@ -257,7 +247,7 @@ def test_study_out_that_is_a_file_is_exit_2(tmp_path, monkeypatch, capsys):
     (tmp_path / "taken").write_text("not a folder")
     assert main(["study", str(path), "--out", str(tmp_path / "taken")]) == 2  # was a FileExistsError traceback
     err = capsys.readouterr().err
-    assert err.startswith("deconflict study: error: out_dir ") and "'" + str(tmp_path / "taken") + "' is a file" in err
+    assert err.startswith(f"deconflict study: error: out_dir: '{tmp_path / 'taken'}' is a file, not a folder")
     assert solved == []
 
 
@@ -276,3 +266,63 @@ def test_study_outputs_typo_is_refused_before_any_solve(tmp_path, monkeypatch, c
     err = capsys.readouterr().err
     assert err.startswith(f"deconflict study: error: {path}: study.outputs: ") and "'objectiv'" in err
     assert solved == [] and not (tmp_path / "out").exists()
+
+
+def _no_solve(monkeypatch) -> list:
+    """Record solves instead of running them: an error must come before any."""
+    import deconflict_opt.optimiser
+
+    calls = []
+    monkeypatch.setattr(deconflict_opt.optimiser, "solve", lambda *a, **k: calls.append(a) or pytest.fail("solved"))
+    return calls
+
+
+@pytest.mark.parametrize("plot, message", [
+    ("/proc/x.png", "--plot '/proc/x.png': cannot write in the folder '/proc': "),  # was only after the solve
+    ("out.txt", "--plot 'out.txt': unknown figure format '.txt'; expected one of "),
+])
+def test_solve_plot_target_is_checked_before_the_solve(plot, message, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    calls = _no_solve(monkeypatch)
+    assert main(["solve", str(EXAMPLES_DIR / "fig7.toml"), "--plot", plot]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"deconflict solve: error: {message}"), err
+    assert calls == [] and list(tmp_path.iterdir()) == []
+
+
+def test_solve_plot_svg_is_one_svg_file(tmp_path, capsys):
+    # a path with a suffix is a file in that format: it was a folder of PNGs named out.svg
+    assert main(["solve", str(EXAMPLES_DIR / "fig8.toml"), "--plot", str(tmp_path / "out.svg")]) == 0
+    assert [p.name for p in tmp_path.iterdir()] == ["out.svg"] and (tmp_path / "out.svg").is_file()
+    assert (tmp_path / "out.svg").read_text().lstrip().startswith("<?xml") and "<svg" in (tmp_path / "out.svg").read_text()
+
+
+def test_areas_writes_its_figures_beside_an_svg_file(tmp_path, capsys):
+    assert main(["areas", str(EXAMPLES_DIR / "three_uav.toml"), "--plot", str(tmp_path / "a.svg")]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.svg", "a_bands.svg"]
+
+
+def test_validate_is_not_a_command_and_the_working_directory_is_not_imported(tmp_path, monkeypatch, capsys):
+    # `deconflict validate` put the working directory on sys.path and ran its validation/ package
+    (tmp_path / "validation").mkdir()
+    (tmp_path / "validation" / "__init__.py").write_text("")
+    (tmp_path / "validation" / "paper.py").write_text(
+        "import pathlib\npathlib.Path('ran').write_text('yes')\ndef main(argv=None):\n    return 0\n")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sys, "path", list(sys.path))
+    with pytest.raises(SystemExit) as exc:
+        main(["validate"])
+    assert exc.value.code == 2 and "invalid choice: 'validate'" in capsys.readouterr().err
+    assert not (tmp_path / "ran").exists() and str(tmp_path) not in sys.path
+
+
+def test_a_reader_that_stops_gets_no_traceback(tmp_path):
+    # `deconflict ... | head`: the reader closes the pipe before the output is written
+    import os
+
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    child = subprocess.Popen([sys.executable, "-m", "deconflict_opt.cli", "example", "fig7"], cwd=tmp_path, env=env,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    child.stdout.close()  # before the child has even started Python: every write of it meets a closed pipe
+    err = child.stderr.read().decode()
+    assert child.wait(timeout=60) == 141 and err == "", err
