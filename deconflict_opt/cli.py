@@ -27,11 +27,16 @@ from pathlib import Path
 
 from .encounter import Pair
 from .errors import DeconflictError, InvalidInputError
+from .summary import CLOSE_FACTOR
 from .units import KNOT, NMI
 
 EXIT_BROKEN_PIPE = 141
 """Exit code when the reader of standard output stopped reading (``| head``): 128 + SIGPIPE, as a
 shell reports a program that the signal ended."""
+
+JSON_SCHEMA_VERSION = 1
+"""Version of the ``solve --json`` schema (docs/json_format.md): raised when a field changes meaning or
+goes; new fields do not raise it."""
 
 EXAMPLES = {
     "fig7": ("Figure 7: α = 90°, D = 3 mi, d_d = 1 mi, K1 = 45°, V1 = 15 kn, K2 = 315°, V2 = 20 kn",
@@ -79,36 +84,92 @@ def describe(pair: Pair, speed_per_degree: float = 0.1 * KNOT) -> str:
     return "\n".join(lines)
 
 
-def _solve_report(scenario, res, check) -> str:
-    """Readable tables: the manoeuvre per UAV, the separation per pair, the status."""
-    enc = scenario.encounter
-    lines = [f"{scenario.name}: {scenario.description}" if scenario.description else scenario.name, "",
-             f"{'UAV':<8}{'course (deg)':>26}{'speed (kn)':>18}{'turn at':>9}{'brake at':>9}{'braking':>9}"
+def _deg(course_deg: float) -> str:
+    """A course to 0.01°, in [0, 360): 359.999999° (a solver's north) prints as 0.00, not 360.00."""
+    return f"{round(course_deg, 2) % 360.0:.2f}"
+
+
+def _title(scenario) -> str:
+    return f"{scenario.name}: {scenario.description}" if scenario.description else scenario.name
+
+
+def _status(status, reason: str) -> str:
+    return f"status {status.value}" + (f": {reason}" if reason else "")
+
+
+def _summary_lines(summary) -> list[str]:
+    """The smallest separation and the UAVs that manoeuvre (the status and objective are the method's)."""
+    lines = []
+    if summary.closest is not None:
+        c = summary.closest
+        lines.append(f"smallest separation {c.distance / NMI:.6f} mi: {c.first}-{c.second} at {c.time:.1f} s "
+                     f"(permitted {summary.d_min / NMI:.3f} mi)")
+    lines.append(f"manoeuvring: {', '.join(summary.manoeuvring) or 'none'} "
+                 f"({len(summary.manoeuvring)} of {summary.uavs} UAVs)")
+    return lines
+
+
+def _close_heading(summary, what: str) -> str:
+    """Which pairs are listed, out of how many, and where the rest are."""
+    listed = f"{len(summary.close)} of {summary.pairs}" if summary.close else f"none of {summary.pairs}"
+    return (f"{what} within {summary.factor:g} d_min ({summary.factor * summary.d_min / NMI:.3f} mi): {listed}; "
+            "every pair in --json")
+
+
+def _close_zones(clearances, radius, factor: float) -> list:
+    """The zone clearances within ``factor`` times the zone's radius."""
+    return [z for z in clearances if z.distance < factor * radius[z.second]]
+
+
+def _solve_report(scenario, res, check, factor: float) -> str:
+    """The summary first (status, objective and its unit, smallest separation, who manoeuvres), then the
+    manoeuvre of every UAV and the separation of the pairs that come within ``factor`` d_min."""
+    from .summary import objective_terms, summarise
+
+    summary = summarise(res, factor)
+    lines = [_title(scenario), "", _status(res.status, res.reason),
+             f"verified by independent simulation: {'yes' if check.ok else 'NO'}"
+             + (f" ({'; '.join(check.violations)})" if check.violations else ""),
+             f"objective {res.objective:.6g} = {objective_terms(scenario.weights, res.dynamic)}",
+             *_summary_lines(summary),
+             f"method {res.stats.method}, {res.stats.starts} starts, solve {res.stats.solve_time:.3f} s "
+             f"(+ build {res.stats.build_time:.3f} s)",
+             "", *_manoeuvre_table(scenario.encounter, res), "", _close_heading(summary, "pairs")]
+    return "\n".join(lines + _separation_table(res, check, summary))
+
+
+def _manoeuvre_table(enc, res) -> list[str]:
+    """One row per UAV: course, speed, onsets, braking, return, time loss and offset."""
+    lines = [f"{'UAV':<8}{'course (deg)':>26}{'speed (kn)':>18}{'turn at':>9}{'brake at':>9}{'braking':>9}"
              f"{'return at':>11}{'time loss':>11}{'offset':>10}"]
     for u, m in zip(enc.uavs, res.manoeuvres):
         # ("z": a value that rounds to zero prints unsigned, as a plan's -3e-29 m offset of a UAV that does not turn)
-        course = f"{u.course_deg:.2f} → {m.course_deg:.2f} ({m.course_change_deg:+z.2f})"
+        course = f"{_deg(u.course_deg)} → {_deg(m.course_deg)} ({m.course_change_deg:+z.2f})"
         speed = f"{u.speed / KNOT:.2f} → {m.speed / KNOT:.2f}"
         ret = "-" if math.isinf(m.return_time) else f"{m.return_time:z.1f} s"
         lines.append(f"{u.name:<8}{course:>26}{speed:>18}{m.turn_onset:>z7.1f} s{m.brake_onset:>z7.1f} s"
                      f"{m.braking:>9}{ret:>11}{res.time_loss.get(u.name, 0.0):>z9.2f} s"
                      f"{res.offset.get(u.name, 0.0):>z8.1f} m")
+    return lines
+
+
+def _separation_table(res, check, summary) -> list[str]:
+    """The close pairs, planned and flown, and the zones approached within the same factor of their radius."""
+    enc = res.encounter
+    radius = {z.name: z.radius for z in enc.zones}
+    zones = _close_zones(res.zone_clearances, radius, summary.factor)
+    if not summary.close and not zones:
+        return []
     flown = {(s.first, s.second): s for s in check.separations}
-    lines += ["", f"{'pair':<16}{'planned min (mi)':>17}{'at (s)':>9}{'flown min (mi)':>16}{'permitted':>11}"]
-    for s in res.separations:
+    lines = [f"{'pair':<16}{'planned min (mi)':>17}{'at (s)':>9}{'flown min (mi)':>16}{'permitted':>11}"]
+    for s in summary.close:
         f = flown.get((s.first, s.second))
         lines.append(f"{s.first + '-' + s.second:<16}{s.distance / NMI:>17.6f}{s.time:>9.1f}"
                      f"{(f.distance / NMI if f else math.nan):>16.6f}{enc.d_min / NMI:>9.3f} mi")
-    radius = {z.name: z.radius for z in enc.zones}
-    for z in res.zone_clearances:  # distance to the zone's centre against its radius
+    for z in zones:  # distance to the zone's centre against its radius
         lines.append(f"{z.first + '-' + z.second:<16}{z.distance / NMI:>17.6f}{z.time:>9.1f}{'(zone centre)':>16}"
                      f"{radius[z.second] / NMI:>9.3f} mi")
-    lines += ["", f"status {res.status.value}" + (f": {res.reason}" if res.reason else ""),
-              f"objective {res.objective:.6g}   method {res.stats.method}, {res.stats.starts} starts, "
-              f"solve {res.stats.solve_time:.3f} s (+ build {res.stats.build_time:.3f} s)",
-              f"verified by independent simulation: {'yes' if check.ok else 'NO'}"
-              + (f" ({'; '.join(check.violations)})" if check.violations else "")]
-    return "\n".join(lines)
+    return lines
 
 
 def _json(data) -> str:
@@ -123,10 +184,23 @@ def _json(data) -> str:
     return json.dumps(clean(data), indent=2, allow_nan=False)
 
 
+def _approach_json(a) -> dict | None:
+    return None if a is None else {"first": a.first, "second": a.second, "distance": a.distance, "time": a.time}
+
+
+def _summary_json(summary) -> dict:
+    """The summary's fields of both methods' JSON (docs/json_format.md)."""
+    return {"schema_version": JSON_SCHEMA_VERSION, "smallest_separation": _approach_json(summary.closest),
+            "manoeuvring": list(summary.manoeuvring)}
+
+
 def _solve_json(res, check) -> dict:
-    """The machine-readable result of ``solve`` (SI units, degrees for courses)."""
+    """The machine-readable result of ``solve`` (SI units, degrees for courses; docs/json_format.md)."""
+    from .summary import summarise
+
     flown = {(s.first, s.second): s for s in check.separations}
     return {
+        **_summary_json(summarise(res)),
         "status": res.status.value, "reason": res.reason, "objective": res.objective,
         "method": res.stats.method, "verified": check.ok, "d_min": res.encounter.d_min,
         "manoeuvres": [{"uav": m.uav, "course_deg": m.course_deg, "course_change_deg": m.course_change_deg,
@@ -142,48 +216,52 @@ def _solve_json(res, check) -> dict:
     }
 
 
-def _analytic_json(res) -> dict:
-    """The machine-readable result of ``solve --method analytic`` (SI units, degrees for courses)."""
-    seps = [{"first": s.first, "second": s.second, "distance": s.distance, "time": s.time}
-            for s in _analytic_separations(res)]
+def _analytic_json(res, encounter) -> dict:
+    """The machine-readable result of ``solve --method analytic`` (SI units, degrees for courses;
+    docs/json_format.md)."""
+    from .summary import analytic_separations, summarise_analytic
+
     # objective: the nearest safe point's distance from the programme, in the metric of its kind
-    return {"status": res.status.value, "reason": res.reason, "objective": res.cost, "method": "analytic",
+    return {**_summary_json(summarise_analytic(res, encounter)),
+            "status": res.status.value, "reason": res.reason, "objective": res.cost, "method": "analytic",
             "manoeuvre": res.kind.value, "pair": [res.pair.first, res.pair.second],
             "acceptable": res.joint.acceptable,
             "manoeuvres": [{"uav": m.uav, "course_deg": m.course_deg, "speed": m.speed} for m in res.motions],
-            "separations": seps,
+            "separations": [_approach_json(s) for s in analytic_separations(res)],
             "zones": [{"uav": z.first, "zone": z.second, "distance": z.distance, "time": z.time}
                       for z in res.joint.zones]}
 
 
-def _analytic_separations(res):
-    """Every pair's closest approach after the analytic manoeuvre, in the encounter's order."""
-    from .analytic import PairApproach
-
-    after, n = res.joint.after, len(res.motions)
-    return [PairApproach(after.names[i], after.names[j], float(after.distance[i, j]), float(after.time[i, j]))
-            for i in range(n) for j in range(i + 1, n)]
-
-
-def _analytic_report(scenario, res) -> str:
-    """Readable: the pair, the manoeuvre per UAV, every pair's closest approach after it, the status."""
+def _analytic_cost(res) -> str:
+    """The analytic objective with its unit: the nearest safe point's distance from the programme."""
     from .analytic import ManoeuvreKind
 
-    cost = f"{res.cost / KNOT:.2f} kn" if res.kind is ManoeuvreKind.SPEEDS else f"{res.cost:.2f}°"
+    if res.kind is ManoeuvreKind.SPEEDS:
+        return f"{res.cost / KNOT:.2f} kn (speed change)"
+    if res.kind is ManoeuvreKind.COURSE_SPEED:
+        return f"{res.cost:.2f}° (course change, a speed change counted at 0.1 kn per degree)"
+    return f"{res.cost:.2f}° (course change)"
+
+
+def _analytic_report(scenario, res, factor: float) -> str:
+    """The summary (pair, status, manoeuvre and its cost, smallest separation, who manoeuvres), each UAV's
+    motion, and the pairs and zones that come within ``factor`` of their limit after it."""
+    from .summary import summarise_analytic
+
+    summary = summarise_analytic(res, scenario.encounter, factor)
     lines = [f"analytic method on the most dangerous pair {res.pair.first}-{res.pair.second} "
              f"(D_min {res.pair.distance / NMI:.3f} mi; instantaneous manoeuvres)",
-             f"manoeuvre: {res.kind.value} (cost {cost})", "",
+             _status(res.status, res.reason), f"acceptable: {'yes' if res.joint.acceptable else 'NO'}",
+             f"manoeuvre: {res.kind.value}, cost {_analytic_cost(res)}", *_summary_lines(summary), "",
              f"{'UAV':<8}{'course (deg)':>30}{'speed (kn)':>18}"]
     for u, m in zip(scenario.encounter.uavs, res.motions):
-        lines.append(f"{u.name:<8}{f'{u.course_deg:.2f}° → {m.course_deg:.2f}°':>30}"
+        lines.append(f"{u.name:<8}{f'{_deg(u.course_deg)}° → {_deg(m.course_deg)}°':>30}"
                      f"{f'{u.speed / KNOT:.2f} → {m.speed / KNOT:.2f}':>18}")
-    lines += ["", "joint check of the manoeuvre against every UAV and zone:"]
-    lines += [f"  {s.first}-{s.second}: D_min {s.distance / NMI:.3f} mi at {s.time:.1f} s"
-              for s in _analytic_separations(res)]
+    radius = {z.name: z.radius for z in scenario.encounter.zones}
+    lines += ["", _close_heading(summary, "joint check of the manoeuvre: pairs")]
+    lines += [f"  {s.first}-{s.second}: D_min {s.distance / NMI:.3f} mi at {s.time:.1f} s" for s in summary.close]
     lines += [f"  {z.first}-zone {z.second}: {z.distance / NMI:.3f} mi from its centre at {z.time:.1f} s"
-              for z in res.joint.zones]
-    lines += [f"acceptable: {'yes' if res.joint.acceptable else 'NO'}",
-              f"status {res.status.value}" + (f": {res.reason}" if res.reason else "")]
+              for z in _close_zones(res.joint.zones, radius, factor)]
     return "\n".join(lines)
 
 
@@ -220,11 +298,12 @@ def _cmd_solve(args) -> int:
         from .analytic import resolve_analytic
 
         res = resolve_analytic(scenario.encounter, scenario.limits)
-        print(_json(_analytic_json(res)) if args.json else _analytic_report(scenario, res))
+        print(_json(_analytic_json(res, scenario.encounter)) if args.json
+              else _analytic_report(scenario, res, args.pairs_within))
         return 0 if res.status.solved else 1
     res = solve(scenario.encounter, method=args.method, weights=scenario.weights, limits=scenario.limits)
     check = res.verify()
-    print(_json(_solve_json(res, check)) if args.json else _solve_report(scenario, res, check))
+    print(_json(_solve_json(res, check)) if args.json else _solve_report(scenario, res, check, args.pairs_within))
     if target is not None:
         for path in _plot_solve(res, target, scenario.name):
             print(f"wrote {path}", file=sys.stderr if args.json else sys.stdout)
@@ -282,6 +361,17 @@ def _version() -> str:
         return "unknown (not installed)"
 
 
+def _factor(text: str) -> float:
+    """A finite factor > 0 (``--pairs-within``)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}")
+    return value
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="deconflict", description=__doc__.splitlines()[0],
                                      epilog="encounter file schema: python -c 'import deconflict_opt.scenario as s; "
@@ -294,7 +384,9 @@ def _parser() -> argparse.ArgumentParser:
     so = sub.add_parser("solve", help="resolve an encounter file: manoeuvres, separations, status")
     so.add_argument("file", type=Path, help="encounter file (TOML)")
     so.add_argument("--method", choices=["ipopt", "sqp", "sqpmethod", "analytic"], default="ipopt")
-    so.add_argument("--json", action="store_true", help="machine-readable output")
+    so.add_argument("--json", action="store_true", help="machine-readable output, every pair (docs/json_format.md)")
+    so.add_argument("--pairs-within", type=_factor, default=CLOSE_FACTOR, metavar="F",
+                    help=f"list the pairs that come within F times d_min (default {CLOSE_FACTOR:g})")
     so.add_argument("--plot", type=Path, default=None, metavar="FILE_OR_DIR",
                     help="a file with a suffix (.png, .svg, .pdf, ...: trajectories and separations) or a folder "
                          "(one PNG per figure, and the bands)")
