@@ -279,7 +279,7 @@ def draw_bands(ax_course, ax_speed, encounter: Encounter) -> None:
         ax_course.plot([u.course_deg], [row], "ko")
         ax_speed.plot([u.speed / KNOT], [row], "ko")
     for ax in (ax_course, ax_speed):
-        ax.set_yticks(range(len(names)), names)
+        ax.set_yticks(range(len(names)), names, fontsize=8 if len(names) > 20 else None)
         ax.set_ylim(-0.6, len(names) - 0.4)
     ax_course.set(xlim=(0, 360), xticks=range(0, 361, 45), xlabel="course (deg)", title="course bands")
     ax_speed.set(xlim=(0, top / KNOT), xlabel="speed (kn)", title="speed bands")
@@ -290,7 +290,9 @@ def bands_figure(encounter: Encounter) -> Figure:
     with some other UAV while all others hold; the dot is the programme."""
     if not isinstance(encounter, Encounter):
         raise InvalidTypeError(f"encounter must be an Encounter, got {encounter!r}")
-    fig, (ac, asp) = _figure(2, width=5.5, height=1.2 + 0.6 * len(encounter.uavs))
+    # rows of 0.6 in up to 20 UAVs, then 12 in in all (50 UAVs: 0.24 in, for 8-point names), at least 0.2 in
+    row = max(0.2, min(0.6, 12.0 / len(encounter.uavs)))
+    fig, (ac, asp) = _figure(2, width=5.5, height=1.2 + row * len(encounter.uavs))
     draw_bands(ac, asp, encounter)
     return fig
 
@@ -318,50 +320,87 @@ def areas_figure(pair: Pair, speed_per_degree: float = 0.1 * KNOT, names: tuple[
 
 # ------------------------------------------------------------ resolutions
 
+LEGEND_MAX = 12
+"""Most entries a legend shows; the rest are counted in its last entry."""
+HOLDING = "0.6"
+"""Colour of the tracks of UAVs that hold, when there are too many UAVs for a legend of them all."""
+
+
+def _legend(ax, **kwargs) -> None:
+    """The axes' legend, cut to :data:`LEGEND_MAX` entries (the last saying how many more there are)."""
+    handles, labels = ax.get_legend_handles_labels()
+    if len(handles) > LEGEND_MAX:
+        more = len(handles) - LEGEND_MAX + 1
+        handles = handles[:LEGEND_MAX - 1] + [ax.plot([], [], " ")[0]]
+        labels = labels[:LEGEND_MAX - 1] + [f"... and {more} more"]
+    ax.legend(handles, labels, **kwargs)
+
+
+def _close(res) -> tuple:
+    """The pairs of a resolution that come within :data:`~deconflict_opt.summary.CLOSE_FACTOR` d_min."""
+    from .summary import close_pairs
+
+    return close_pairs(res.separations, res.encounter.d_min)
+
+
 def _times(res) -> np.ndarray:
-    end = max((s.time for s in res.separations), default=0.0) * 1.5 + res.horizon
+    """Times that cover the close pairs' closest approaches (every pair's when none is close: a pair of
+    nearly equal velocities far apart has its closest approach hours away)."""
+    end = max((s.time for s in _close(res) or res.separations), default=0.0) * 1.5 + res.horizon
     return np.linspace(0.0, max(end, 1.0), 1500)
 
 
 def draw_trajectories(ax, res, t: np.ndarray | None = None) -> None:
     """Flown tracks (solid), programme tracks (dotted), and the ``d_min`` circle around the first UAV of
-    every pair that comes within 1.5 ``d_min`` at its closest approach."""
+    every pair that comes within :data:`~deconflict_opt.summary.CLOSE_FACTOR` ``d_min`` at its closest
+    approach. Up to :data:`LEGEND_MAX` UAVs each has its colour and legend entry; beyond, only the UAVs
+    that manoeuvre do, those that hold are grey under one entry."""
+    from .summary import summarise
+
     enc = res.encounter
     t = _times(res) if t is None else t
     tr = res.trajectory(t)
+    moving = set(summarise(res).manoeuvring)
+    crowd = len(enc.uavs) > LEGEND_MAX
     for i, u in enumerate(enc.uavs):
-        line = ax.plot(tr.x[i] / NMI, tr.y[i] / NMI, label=u.name)[0]
+        grey = crowd and u.name not in moving
+        style = {"color": HOLDING, "lw": 0.6, "label": "_nolegend_"} if grey else {"label": u.name}
+        line = ax.plot(tr.x[i] / NMI, tr.y[i] / NMI, **style)[0]
         ex, ey = u.velocity
         ax.plot([u.x / NMI, (u.x + ex * t[-1]) / NMI], [u.y / NMI, (u.y + ey * t[-1]) / NMI], ":",
                 color=line.get_color(), lw=0.8)
-        ax.plot([u.x / NMI], [u.y / NMI], "o", color=line.get_color(), ms=4)
-    for s in res.separations:
-        if s.distance < 1.5 * enc.d_min:
-            at = res.trajectory(s.time)
-            a, b = enc.index(s.first), enc.index(s.second)
-            ax.add_patch(Circle((at.x[a, 0] / NMI, at.y[a, 0] / NMI), enc.d_min / NMI, fill=False, ls="--", lw=0.7))
-            ax.plot([at.x[a, 0] / NMI, at.x[b, 0] / NMI], [at.y[a, 0] / NMI, at.y[b, 0] / NMI], "k-", lw=0.5)
+        ax.plot([u.x / NMI], [u.y / NMI], "o", color=line.get_color(), ms=4 if not grey else 2)
+    if crowd:
+        ax.plot([], [], color=HOLDING, lw=0.6, label=f"holding ({len(enc.uavs) - len(moving)} UAVs)")
+    for s in _close(res):
+        at = res.trajectory(s.time)
+        a, b = enc.index(s.first), enc.index(s.second)
+        ax.add_patch(Circle((at.x[a, 0] / NMI, at.y[a, 0] / NMI), enc.d_min / NMI, fill=False, ls="--", lw=0.7))
+        ax.plot([at.x[a, 0] / NMI, at.x[b, 0] / NMI], [at.y[a, 0] / NMI, at.y[b, 0] / NMI], "k-", lw=0.5)
     for z in enc.zones:
         ax.add_patch(Circle((z.x / NMI, z.y / NMI), z.radius / NMI, color="grey", alpha=0.4))
     ax.set_aspect("equal", adjustable="datalim")
     ax.set(xlabel="east (mi)", ylabel="north (mi)", title="flown (solid) and programme (dotted)")
-    ax.legend(fontsize=8)
+    _legend(ax, fontsize=8, loc="upper left")
 
 
 def draw_separations(ax, res, t: np.ndarray | None = None) -> None:
-    """Distance of every pair against time, and the permitted distance."""
+    """Distance against time of the pairs that come within :data:`~deconflict_opt.summary.CLOSE_FACTOR`
+    ``d_min`` (the others stay above the plot's interest), and the permitted distance."""
+    from .summary import CLOSE_FACTOR
+
     enc = res.encounter
     t = _times(res) if t is None else t
     tr = res.trajectory(t)
-    n = len(enc.uavs)
-    for a in range(n):
-        for b in range(a + 1, n):
-            ax.plot(t, np.hypot(tr.x[b] - tr.x[a], tr.y[b] - tr.y[a]) / NMI, lw=0.8,
-                    label=f"{enc.uavs[a].name}-{enc.uavs[b].name}")
+    close = _close(res)
+    for s in close:
+        a, b = enc.index(s.first), enc.index(s.second)
+        ax.plot(t, np.hypot(tr.x[b] - tr.x[a], tr.y[b] - tr.y[a]) / NMI, lw=0.8, label=f"{s.first}-{s.second}")
     ax.axhline(enc.d_min / NMI, color="k", ls="--", lw=0.8, label="permitted")
     ax.set_ylim(0, 4 * enc.d_min / NMI)
-    ax.set(xlabel="time (s)", ylabel="separation (mi)", title="separation per pair")
-    ax.legend(fontsize=7, ncol=2)
+    ax.set(xlabel="time (s)", ylabel="separation (mi)",
+           title=f"pairs within {CLOSE_FACTOR:g} d_min ({len(close)} of {len(res.separations)})")
+    _legend(ax, fontsize=7, ncol=2, loc="upper right")
 
 
 def trajectories_figure(res) -> Figure:

@@ -118,3 +118,52 @@ def test_figures_refuse_wrong_inputs():
         figures.figure7("fig7")
     with pytest.raises(TypeError, match="Encounter"):
         figures.bands_figure(FIG7)
+
+
+def many_uavs(n: int) -> Encounter:
+    """Figure 7's pair and n - 2 UAVs flying north in rows 4 mi apart, south of it (ideal vehicles)."""
+    from deconflict_opt import UAV
+    from deconflict_opt.units import NMI
+
+    pair = load_encounter(Path(__file__).resolve().parents[1] / "examples" / "fig7.toml")
+    rows = tuple(UAV(f"U{i:02d}", (4 * (i % 10) - 20) * NMI, (-8 - 4 * (i // 10)) * NMI, 0.0, 15 * KNOT, Vehicle.ideal())
+                 for i in range(2, n))
+    return Encounter(pair.uavs + rows, pair.d_min)
+
+
+@pytest.fixture(scope="module")
+def fifty():
+    return solve(many_uavs(50))
+
+
+@pytest.mark.parametrize("name", ["trajectories_figure", "separation_figure", "resolution_figure"])
+def test_legends_stay_readable_for_50_uavs(name, fifty, tmp_path):
+    # every UAV and all 1225 pairs were legend entries, and the layout collapsed (a warning)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        fig = getattr(figures, name)(fifty)
+        fig.savefig(tmp_path / "r.png", dpi=60)
+    for ax in fig.axes:
+        entries = [t.get_text() for t in ax.get_legend().get_texts()]
+        assert len(entries) <= figures.LEGEND_MAX, entries
+    _check_png(tmp_path / "r.png")
+
+
+def test_crowded_figures_label_what_matters(fifty):
+    from deconflict_opt.summary import close_pairs, summarise
+
+    track, sep = figures.resolution_figure(fifty).axes
+    labels = [t.get_text() for t in track.get_legend().get_texts()]
+    moving = summarise(fifty).manoeuvring
+    assert 0 < len(moving) < 12 and labels == [*moving, f"holding ({50 - len(moving)} UAVs)"]
+    close = close_pairs(fifty.separations, fifty.encounter.d_min)
+    assert [t.get_text() for t in sep.get_legend().get_texts()] == [f"{s.first}-{s.second}" for s in close] + ["permitted"]
+    # the time axis covers the close pairs' approaches, not the hours of a far, nearly parallel pair
+    assert max(s.time for s in fifty.separations) > 10 * sep.get_xlim()[1] > 10 * max(s.time for s in close)
+
+
+def test_bands_of_50_uavs_fit_a_page():
+    fig = figures.bands_figure(many_uavs(50))
+    assert fig.get_figheight() <= 14 and len(fig.axes[0].get_yticklabels()) == 50
