@@ -190,8 +190,7 @@ def _approach_json(a) -> dict | None:
 
 def _summary_json(summary) -> dict:
     """The summary's fields of both methods' JSON (docs/json_format.md)."""
-    return {"schema_version": JSON_SCHEMA_VERSION, "smallest_separation": _approach_json(summary.closest),
-            "manoeuvring": list(summary.manoeuvring)}
+    return {"smallest_separation": _approach_json(summary.closest), "manoeuvring": list(summary.manoeuvring)}
 
 
 def _solve_json(res, check) -> dict:
@@ -200,9 +199,9 @@ def _solve_json(res, check) -> dict:
 
     flown = {(s.first, s.second): s for s in check.separations}
     return {
+        "schema_version": JSON_SCHEMA_VERSION, "status": res.status.value, "reason": res.reason,
+        "objective": res.objective, "method": res.stats.method, "verified": check.ok, "d_min": res.encounter.d_min,
         **_summary_json(summarise(res)),
-        "status": res.status.value, "reason": res.reason, "objective": res.objective,
-        "method": res.stats.method, "verified": check.ok, "d_min": res.encounter.d_min,
         "manoeuvres": [{"uav": m.uav, "course_deg": m.course_deg, "course_change_deg": m.course_change_deg,
                         "speed": m.speed, "turn_onset": m.turn_onset, "brake_onset": m.brake_onset,
                         "braking": m.braking, "return_time": m.return_time,
@@ -222,10 +221,10 @@ def _analytic_json(res, encounter) -> dict:
     from .summary import analytic_separations, summarise_analytic
 
     # objective: the nearest safe point's distance from the programme, in the metric of its kind
-    return {**_summary_json(summarise_analytic(res, encounter)),
-            "status": res.status.value, "reason": res.reason, "objective": res.cost, "method": "analytic",
-            "manoeuvre": res.kind.value, "pair": [res.pair.first, res.pair.second],
-            "acceptable": res.joint.acceptable,
+    return {"schema_version": JSON_SCHEMA_VERSION, "status": res.status.value, "reason": res.reason,
+            "objective": res.cost, "method": "analytic", "manoeuvre": res.kind.value,
+            "pair": [res.pair.first, res.pair.second], "acceptable": res.joint.acceptable, "d_min": encounter.d_min,
+            **_summary_json(summarise_analytic(res, encounter)),
             "manoeuvres": [{"uav": m.uav, "course_deg": m.course_deg, "speed": m.speed} for m in res.motions],
             "separations": [_approach_json(s) for s in analytic_separations(res)],
             "zones": [{"uav": z.first, "zone": z.second, "distance": z.distance, "time": z.time}

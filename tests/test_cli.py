@@ -326,3 +326,73 @@ def test_a_reader_that_stops_gets_no_traceback(tmp_path):
     child.stdout.close()  # before the child has even started Python: every write of it meets a closed pipe
     err = child.stderr.read().decode()
     assert child.wait(timeout=60) == 141 and err == "", err
+
+
+# ------------------------------------------------------------ output for many UAVs
+
+def _many_file(tmp_path, n: int) -> Path:
+    from test_figures import many_uavs
+
+    from deconflict_opt.scenario import Scenario, dump
+
+    dump(Scenario(f"many{n}", "", many_uavs(n)), tmp_path / f"many{n}.toml")
+    return tmp_path / f"many{n}.toml"
+
+
+def test_solve_of_50_uavs_prints_a_summary_first_and_the_close_pairs(tmp_path, capsys):
+    from deconflict_opt import solve
+    from deconflict_opt.scenario import load_encounter
+    from deconflict_opt.summary import close_pairs
+
+    path = _many_file(tmp_path, 50)
+    assert main(["solve", str(path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) < 80, len(lines)  # was 1284: every one of the 1225 pairs
+    head = "\n".join(lines[:8])
+    for part in ("status optimal", "verified by independent simulation: yes",
+                 "= Σ over the UAVs of (course change in rad)² + (speed change / programme speed)² (dimensionless)",
+                 "smallest separation 1.000000 mi: UAV1-UAV2 at ", "manoeuvring: UAV1, UAV2, "):
+        assert part in head, (part, head)
+    res = solve(load_encounter(path))
+    close = close_pairs(res.separations, res.encounter.d_min, 1.5)
+    assert 0 < len(close) < 10
+    assert f"pairs within 1.5 d_min (1.500 mi): {len(close)} of 1225; every pair in --json" in lines
+    listed = [line.split()[0] for line in lines if line.startswith("U") and "-U" in line.split()[0]]
+    assert listed == [f"{s.first}-{s.second}" for s in close]
+
+
+def test_solve_json_has_a_version_a_summary_and_every_pair(tmp_path, capsys):
+    import json
+
+    assert main(["solve", str(_many_file(tmp_path, 20)), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["schema_version"] == 1 and len(out["separations"]) == 190
+    nearest = min(out["separations"], key=lambda s: s["distance"])
+    assert out["smallest_separation"] == {k: nearest[k] for k in ("first", "second", "distance", "time")}
+    moved = [m["uav"] for m in out["manoeuvres"] if abs(m["course_change_deg"]) > 0.01
+             or abs(m["speed"] - (20 if m["uav"] == "UAV2" else 15) * 0.514444) > 0.01 * 0.514444]
+    assert out["manoeuvring"] == moved and {"UAV1", "UAV2"} <= set(moved)
+
+
+def test_pairs_within_sets_the_listed_pairs(capsys):
+    assert main(["solve", str(EXAMPLES_DIR / "three_uav.toml"), "--method", "analytic", "--pairs-within", "1.2"]) == 1
+    out = capsys.readouterr().out
+    assert "pairs within 1.2 d_min (1.200 mi): 2 of 3; every pair in --json" in out
+    assert "UAV1-UAV3: D_min 1.000 mi" in out and "UAV2-UAV3" not in out  # 1.412 mi
+
+
+@pytest.mark.parametrize("factor", ["0", "-1", "nan", "lots"])
+def test_pairs_within_must_be_positive(factor, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["solve", str(EXAMPLES_DIR / "fig7.toml"), "--pairs-within", factor])
+    assert exc.value.code == 2 and "--pairs-within: must be a number > 0" in capsys.readouterr().err
+
+
+def test_json_format_is_documented():
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "json_format.md").read_text(encoding="utf-8")
+    from deconflict_opt.cli import JSON_SCHEMA_VERSION, _analytic_json, _solve_json  # noqa: F401
+
+    assert f"now **{JSON_SCHEMA_VERSION}**" in doc
+    for field in ("schema_version", "smallest_separation", "manoeuvring", "separations", "flown", "return_time",
+                  "acceptable", "pair"):
+        assert f"`{field}`" in doc, field

@@ -121,7 +121,8 @@ def test_figures_refuse_wrong_inputs():
 
 
 def many_uavs(n: int) -> Encounter:
-    """Figure 7's pair and n - 2 UAVs flying north in rows 4 mi apart, south of it (ideal vehicles)."""
+    """Figure 7's pair (UAV1, UAV2) and n - 2 UAVs U02, U03, ... flying north in rows 4 mi apart, south of it
+    (ideal vehicles)."""
     from deconflict_opt import UAV
     from deconflict_opt.units import NMI
 
