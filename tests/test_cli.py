@@ -186,16 +186,6 @@ def test_no_manoeuvre_is_exit_1(tmp_path, capsys):
     assert "status optimal" not in capsys.readouterr().out
 
 
-def test_validate_runs_the_campaigns(monkeypatch, capsys):
-    from deconflict_opt import cli
-
-    monkeypatch.setattr(cli, "QUICK", {"paper": None, "circle": ["--n", "3", "3", "--methods", "ipopt"]})
-    assert main(["validate"]) == 0
-    out = capsys.readouterr().out
-    assert "== validation.paper" in out and "== validation.circle" in out and "0 failed" in out
-    assert set(cli.FULL) == {"paper", "circle", "column", "dynamic"} and set(cli.QUICK) <= set(cli.FULL)
-
-
 def test_study_options_are_exclusive(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["study", "s.toml", "--out", "d", "--workers", "2", "--scheduler", "tcp://h:1"])
@@ -241,3 +231,168 @@ def test_a_uav_that_keeps_its_speed_shows_no_braking_and_no_negative_zero(capsys
     rows = {line.split()[0]: line for line in out.splitlines() if line.startswith("UAV")}
     assert "22.00 → 22.00" in rows["UAV2"] and " none " in rows["UAV2"], rows["UAV2"]
     assert "-0.0" not in out, out
+
+
+# ------------------------------------------------------------ ordinary errors: a message, not a traceback
+
+def _study_file(tmp_path, monkeypatch, edit=("", "")):
+    """A small study file beside its encounter, and the list of the samples solved from now on."""
+    from test_study import STUDY_FILE, _counting, _files
+
+    return _files(tmp_path, STUDY_FILE.replace(*edit) if edit[0] else STUDY_FILE), _counting(monkeypatch)
+
+
+def test_study_out_that_is_a_file_is_exit_2(tmp_path, monkeypatch, capsys):
+    path, solved = _study_file(tmp_path, monkeypatch)
+    (tmp_path / "taken").write_text("not a folder")
+    assert main(["study", str(path), "--out", str(tmp_path / "taken")]) == 2  # was a FileExistsError traceback
+    err = capsys.readouterr().err
+    assert err.startswith(f"deconflict study: error: out_dir: '{tmp_path / 'taken'}' is a file, not a folder")
+    assert solved == []
+
+
+def test_study_scheduler_that_is_no_address_is_exit_2(tmp_path, monkeypatch, capsys):
+    path, solved = _study_file(tmp_path, monkeypatch)
+    assert main(["study", str(path), "--out", str(tmp_path / "out"), "--scheduler", "nonsense"]) == 2
+    err = capsys.readouterr().err  # was distributed's ValueError traceback
+    assert err.startswith("deconflict study: error: scheduler 'nonsense': cannot connect: "), err
+    assert solved == []
+
+
+def test_study_outputs_typo_is_refused_before_any_solve(tmp_path, monkeypatch, capsys):
+    # (the study file is validated whole when it is read: checked here through the command line)
+    path, solved = _study_file(tmp_path, monkeypatch, ('outputs = ["objective"]', 'outputs = ["objectiv"]'))
+    assert main(["study", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"deconflict study: error: {path}: study.outputs: ") and "'objectiv'" in err
+    assert solved == [] and not (tmp_path / "out").exists()
+
+
+def _no_solve(monkeypatch) -> list:
+    """Record solves instead of running them: an error must come before any."""
+    import deconflict_opt.optimiser
+
+    calls = []
+    monkeypatch.setattr(deconflict_opt.optimiser, "solve", lambda *a, **k: calls.append(a) or pytest.fail("solved"))
+    return calls
+
+
+@pytest.mark.parametrize("plot, message", [
+    ("/proc/x.png", "--plot '/proc/x.png': cannot write in the folder '/proc': "),  # was only after the solve
+    ("out.txt", "--plot 'out.txt': unknown figure format '.txt'; expected one of "),
+])
+def test_solve_plot_target_is_checked_before_the_solve(plot, message, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    calls = _no_solve(monkeypatch)
+    assert main(["solve", str(EXAMPLES_DIR / "fig7.toml"), "--plot", plot]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"deconflict solve: error: {message}"), err
+    assert calls == [] and list(tmp_path.iterdir()) == []
+
+
+def test_solve_plot_svg_is_one_svg_file(tmp_path, capsys):
+    # a path with a suffix is a file in that format: it was a folder of PNGs named out.svg
+    assert main(["solve", str(EXAMPLES_DIR / "fig8.toml"), "--plot", str(tmp_path / "out.svg")]) == 0
+    assert [p.name for p in tmp_path.iterdir()] == ["out.svg"] and (tmp_path / "out.svg").is_file()
+    assert (tmp_path / "out.svg").read_text().lstrip().startswith("<?xml") and "<svg" in (tmp_path / "out.svg").read_text()
+
+
+def test_areas_writes_its_figures_beside_an_svg_file(tmp_path, capsys):
+    assert main(["areas", str(EXAMPLES_DIR / "three_uav.toml"), "--plot", str(tmp_path / "a.svg")]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.svg", "a_bands.svg"]
+
+
+def test_validate_is_not_a_command_and_the_working_directory_is_not_imported(tmp_path, monkeypatch, capsys):
+    # `deconflict validate` put the working directory on sys.path and ran its validation/ package
+    (tmp_path / "validation").mkdir()
+    (tmp_path / "validation" / "__init__.py").write_text("")
+    (tmp_path / "validation" / "paper.py").write_text(
+        "import pathlib\npathlib.Path('ran').write_text('yes')\ndef main(argv=None):\n    return 0\n")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sys, "path", list(sys.path))
+    with pytest.raises(SystemExit) as exc:
+        main(["validate"])
+    assert exc.value.code == 2 and "invalid choice: 'validate'" in capsys.readouterr().err
+    assert not (tmp_path / "ran").exists() and str(tmp_path) not in sys.path
+
+
+def test_a_reader_that_stops_gets_no_traceback(tmp_path):
+    # `deconflict ... | head`: the reader closes the pipe before the output is written
+    import os
+
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    child = subprocess.Popen([sys.executable, "-m", "deconflict_opt.cli", "example", "fig7"], cwd=tmp_path, env=env,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    child.stdout.close()  # before the child has even started Python: every write of it meets a closed pipe
+    err = child.stderr.read().decode()
+    assert child.wait(timeout=60) == 141 and err == "", err
+
+
+# ------------------------------------------------------------ output for many UAVs
+
+def _many_file(tmp_path, n: int) -> Path:
+    from test_figures import many_uavs
+
+    from deconflict_opt.scenario import Scenario, dump
+
+    dump(Scenario(f"many{n}", "", many_uavs(n)), tmp_path / f"many{n}.toml")
+    return tmp_path / f"many{n}.toml"
+
+
+def test_solve_of_50_uavs_prints_a_summary_first_and_the_close_pairs(tmp_path, capsys):
+    from deconflict_opt import solve
+    from deconflict_opt.scenario import load_encounter
+    from deconflict_opt.summary import close_pairs
+
+    path = _many_file(tmp_path, 50)
+    assert main(["solve", str(path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) < 80, len(lines)  # was 1284: every one of the 1225 pairs
+    head = "\n".join(lines[:8])
+    for part in ("status optimal", "verified by independent simulation: yes",
+                 "= Σ over the UAVs of (course change in rad)² + (speed change / programme speed)² (dimensionless)",
+                 "smallest separation 1.000000 mi: UAV1-UAV2 at ", "manoeuvring: UAV1, UAV2, "):
+        assert part in head, (part, head)
+    res = solve(load_encounter(path))
+    close = close_pairs(res.separations, res.encounter.d_min, 1.5)
+    assert 0 < len(close) < 10
+    assert f"pairs within 1.5 d_min (1.500 mi): {len(close)} of 1225; every pair in --json" in lines
+    listed = [line.split()[0] for line in lines if line.startswith("U") and "-U" in line.split()[0]]
+    assert listed == [f"{s.first}-{s.second}" for s in close]
+
+
+def test_solve_json_has_a_version_a_summary_and_every_pair(tmp_path, capsys):
+    import json
+
+    assert main(["solve", str(_many_file(tmp_path, 20)), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["schema_version"] == 1 and len(out["separations"]) == 190
+    nearest = min(out["separations"], key=lambda s: s["distance"])
+    assert out["smallest_separation"] == {k: nearest[k] for k in ("first", "second", "distance", "time")}
+    moved = [m["uav"] for m in out["manoeuvres"] if abs(m["course_change_deg"]) > 0.01
+             or abs(m["speed"] - (20 if m["uav"] == "UAV2" else 15) * 0.514444) > 0.01 * 0.514444]
+    assert out["manoeuvring"] == moved and {"UAV1", "UAV2"} <= set(moved)
+
+
+def test_pairs_within_sets_the_listed_pairs(capsys):
+    assert main(["solve", str(EXAMPLES_DIR / "three_uav.toml"), "--method", "analytic", "--pairs-within", "1.2"]) == 1
+    out = capsys.readouterr().out
+    assert "pairs within 1.2 d_min (1.200 mi): 2 of 3; every pair in --json" in out
+    assert "UAV1-UAV3: D_min 1.000 mi" in out and "UAV2-UAV3" not in out  # 1.412 mi
+
+
+@pytest.mark.parametrize("factor", ["0", "-1", "nan", "lots"])
+def test_pairs_within_must_be_positive(factor, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["solve", str(EXAMPLES_DIR / "fig7.toml"), "--pairs-within", factor])
+    assert exc.value.code == 2 and "--pairs-within: must be a number > 0" in capsys.readouterr().err
+
+
+def test_json_format_is_documented():
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "json_format.md").read_text(encoding="utf-8")
+    from deconflict_opt.cli import JSON_SCHEMA_VERSION, _analytic_json, _solve_json  # noqa: F401
+
+    assert f"now **{JSON_SCHEMA_VERSION}**" in doc
+    for field in ("schema_version", "smallest_separation", "manoeuvring", "separations", "flown", "return_time",
+                  "acceptable", "pair"):
+        assert f"`{field}`" in doc, field
