@@ -10,6 +10,7 @@ every UAV that barely turns the other way too (:meth:`DynamicModel.other_ways`).
 
 from __future__ import annotations
 
+import copy
 import itertools
 import math
 import time
@@ -134,13 +135,22 @@ class DynamicModel:
         rows_d = np.array([z.radius if z else enc.d_min for z in zone])
         self.row_vbar, self.row_abar = (np.array([_row_total(self.uav[key], a, b) for a, b in rows])
                                         for key in ("vbar", "abar"))
-        distance = np.array([pair.distance for pair in problem.pair_objects])
-        closing = np.maximum(self.row_vbar, 1e-12)
-        self.entry_cap = float(np.min((distance - rows_d) / closing))
-        self.time_scale = float(np.max(distance / closing))  # time to close the largest gap
+        self.distance = np.array([pair.distance for pair in problem.pair_objects])
+        self.closing = np.maximum(self.row_vbar, 1e-12)
+        self.entry_cap = float(np.min((self.distance - rows_d) / self.closing))
+        self.time_scale = float(np.max(self.distance / self.closing))  # time to close the largest gap
         self.rows = dict(d=rows_d,
                          zx=np.array([z.x if z else 0.0 for z in zone]), zy=np.array([z.y if z else 0.0 for z in zone]),
                          side_e=np.ones(len(rows)), side_f=np.ones(len(rows)))
+
+    def with_distances(self, share: float) -> DynamicModel:
+        """This model with every required distance (pairs' and zones') ``share`` times its own: the
+        recovery's model, when no manoeuvre keeps the full distances."""
+        out = copy.copy(self)
+        d = self.rows["d"] * share
+        out.rows = dict(self.rows, d=d)
+        out.entry_cap = float(np.min((self.distance - d) / self.closing))
+        return out
 
     def law(self, i: int, speed: float) -> str:
         """Speed law of UAV i for a start speed: braking (active when it can) down, the limit up."""

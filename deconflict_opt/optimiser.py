@@ -58,6 +58,9 @@ MAX_SIDE_ROWS = 3
 MAX_REFINEMENTS = 40
 """Solves of the refinements of the best answer (braking modes, exit guesses, restarts, neighbours) at
 most: a budget that bounds a solve's time (the neighbour rounds of three UAVs can ask for 150)."""
+RECOVERY_STEPS = 6
+"""Bisection steps on the share of the required distances in the dynamic recovery (:meth:`_DynamicSearch.continuation`):
+the largest share a manoeuvre found keeps, to 2^-6 (each step solves about a dozen NLPs)."""
 NEIGHBOUR_ROUNDS = 4
 """Rounds of the search over the discrete choices next to the best answer's (:meth:`_DynamicSearch.neighbour_round`):
 another round follows one that found a cheaper optimum, from that one."""
@@ -263,6 +266,16 @@ class Answer:
         return self.sides, self.setup.laws, self.setup.key[1]
 
 
+@dataclasses.dataclass(frozen=True)
+class Recovery:
+    """The dynamic recovery: the largest ``share`` of the required distances a manoeuvre found keeps, its
+    answer, and the model (distances times ``share``) it was solved on."""
+
+    share: float
+    answer: Answer
+    model: DynamicModel
+
+
 def _pair_starts(problem: Problem, a: int, b: int):
     """The analytic nearest points of one pair (both passing sides), other UAVs holding."""
     enc = problem.encounter
@@ -447,6 +460,8 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     tried, iterations, solve_time = search.tried, search.iterations, search.solve_time
     build_time = (build_time if built else 0.0) + (model.build_time if model else 0.0) + search.build_time
     stats = SolverStats(method.value, iterations, build_time, solve_time, len(tried))
+    if best is None and model and search.recovered is not None:
+        return _recovery_resolution(problem, search.recovered, stats, tried)
     if best is None:
         k, sp, reason = search.recovery
         status = Status.NUMERICAL_ERROR if problem.separated(k, sp) else Status.INFEASIBLE
@@ -471,7 +486,23 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     return _resolution(problem, Status.OPTIMAL, "", k, sp, objective, stats, tried, warm)
 
 
-def dynamic_resolution(problem, motion, objective, stats, alternatives, warm=None) -> Resolution:
+def _recovery_resolution(problem: Problem, recovered: Recovery, stats: SolverStats, tried) -> Resolution:
+    """``infeasible``, with the recovery's manoeuvre (flown by the vehicles' dynamics) and why."""
+    answer = recovered.answer
+    motion = answer.motion
+    motion["closest"] = recovered.model.closest(answer.setup, motion)
+    distance, _ = motion["closest"]
+    row = int(np.argmin(distance / (recovered.model.rows["d"] / recovered.share)))
+    required = problem.pair_objects[row].d_min
+    reason = (f"no manoeuvre found within the vehicles' dynamics and limits keeps the required distances (no "
+              f"start or continuation converged): the one found keeping the most keeps {recovered.share:.4g} of "
+              f"them, {distance[row]:.6g} m (required {required:.6g} m) for {problem.row_names[row]}")
+    return dynamic_resolution(problem, motion, answer.objective, stats, tried, status=Status.INFEASIBLE,
+                              reason=reason)
+
+
+def dynamic_resolution(problem, motion, objective, stats, alternatives, warm=None, status=Status.OPTIMAL,
+                       reason="") -> Resolution:
     """The Resolution of a dynamic answer (``motion``: :meth:`.DynamicModel.motion`'s commands, with the
     ``closest`` approaches of :meth:`.DynamicModel.closest`); separations as planned (``verify()`` flies
     them independently)."""
@@ -490,7 +521,7 @@ def dynamic_resolution(problem, motion, objective, stats, alternatives, warm=Non
     rows = [PairSeparation(names[a], names[b] if b >= 0 else zone.name, float(d), float(t))
             for (a, b), zone, d, t in zip(problem.structure.rows, problem.row_zones, distance, when)]
     pairs = len(problem.structure.pairs)
-    return Resolution(Status.OPTIMAL, "", enc, tuple(manoeuvres), tuple(rows[:pairs]),
+    return Resolution(status, reason, enc, tuple(manoeuvres), tuple(rows[:pairs]),
                       dict(zip(names, motion["time_loss"].tolist())), float(objective), stats, tuple(alternatives),
                       problem.speed_bounds, problem.limits.max_course_change_deg, tuple(rows[pairs:]), warm or {},
                       dict(zip(names, motion["offset"].tolist())), True)
@@ -627,9 +658,11 @@ class _DynamicSearch(_Search):
     def __init__(self, problem: Problem, nlp, backend, warm: dict, model: DynamicModel) -> None:
         super().__init__(problem, nlp, backend, warm)
         self.model = model
+        self.recovered: Recovery | None = None
+        """When no manoeuvre keeps the required distances: the largest share of them one kept (:meth:`continuation`)."""
 
     def run(self, starts):
-        best = super().run(starts) or self.every_side(starts)
+        best = super().run(starts) or self.every_side(starts) or self.continuation(starts)
         self.limit = len(self.tried) + MAX_REFINEMENTS
         if best is not None:  # every braking mode of the UAVs that brake, at the best answer's sides
             motion, sides, setup = best.motion, best.sides, best.setup
@@ -655,6 +688,57 @@ class _DynamicSearch(_Search):
                     break
             best = self.best()
         return best
+
+    def continuation(self, starts) -> Answer | None:
+        """When no start gave a separated manoeuvre: the required distances scaled by a share, bisected
+        (:data:`RECOVERY_STEPS`), each share solved from the last share's answer and its choice's neighbours
+        (:meth:`around`), else from the starts, and the full distances solved around every answer found (a
+        continuation: manoeuvres that no start's NLP reached, as two paper vehicles head-on 2000 m apart
+        need: braking, which no start of theirs does). Returns the full distances' answer,
+        or None with :attr:`recovered` set to the largest share kept (the manoeuvre the search found that
+        keeps the most separation, flown by the vehicles' dynamics) when some share was kept."""
+        lo, hi = 0.0, 1.0
+        for _ in range(RECOVERY_STEPS):
+            share = 0.5 * (lo + hi)
+            search = _DynamicSearch(self.problem, self.nlp, self.backend, {}, self.model.with_distances(share))
+            prefix = f"recovery at {share:.4g} of the distances: "
+            if self.recovered is not None:
+                search.around(self.recovered.answer, prefix + "from the last share's answer")
+            answer = search.best() or search.first_answer(starts, prefix)
+            self.absorb(search)
+            if answer is None:
+                hi = share
+                continue
+            lo, self.recovered = share, Recovery(share, answer, search.model)
+            self.around(answer, f"full distances from the answer at {share:.4g} of them")
+            if self.answers:
+                return self.best()
+        return None
+
+    def around(self, answer: Answer, label: str) -> None:
+        """An answer's discrete choice solved again on this search's model from its solution, and if that
+        gives no optimum, every choice next to it (:meth:`.DynamicModel.neighbours`)."""
+        motion, setup = answer.motion, answer.setup
+        values = self.model.named(setup, motion["x"], motion["theta"], motion["v_e"])
+        self.attempt(label, motion["theta"], motion["v_e"], dict(enumerate(answer.sides)), True, setup.laws,
+                     setup.key[-1], previous={"values": values})
+        for start in [] if self.answers else self.model.neighbours(setup, motion, answer.sides):
+            self.attempt(f"{label}, {start.label}", start.theta, start.speed, dict(enumerate(start.sides)), True,
+                         start.laws, setup.key[-1], previous={"values": start.values})
+
+    def absorb(self, search: _Search) -> None:
+        """Count another search's solves as this one's."""
+        self.tried += search.tried
+        self.iterations += search.iterations
+        self.solve_time += search.solve_time
+
+    def first_answer(self, starts, prefix: str) -> Answer | None:
+        """The starts in turn until one gives an optimum (labels prefixed); that answer or None."""
+        for start in starts:
+            self.attempt(prefix + start.label, start.theta, start.speed, start.forced, start.distinct)
+            if self.answers:
+                return self.answers[0]
+        return None
 
     def every_side(self, starts):
         """When no start gave an optimum: each start with every combination of passing sides (at most

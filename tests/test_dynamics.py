@@ -548,3 +548,18 @@ def test_the_search_reaches_the_reference_campaigns_cheaper_answers(seed, refere
     assert res.status is dc.Status.OPTIMAL
     assert res.objective <= reference * (1 + 1e-6)
     assert res.verify().ok
+
+
+def test_late_detection_is_infeasible_with_the_most_separating_manoeuvre_the_vehicles_fly():
+    """Two paper vehicles head-on 2000 m apart for a d_min of 1852 m: no start's NLP converges. The status
+    says infeasible, and the manoeuvre is the continuation's (the distances scaled down until one
+    converges), flown by the vehicles' dynamics: verify() flies what the plan says, below d_min (it was
+    a numerical error with the instantaneous model's motion, two 180° turns the vehicles cannot fly)."""
+    paper = dc.Vehicle.load("paper")
+    enc = dc.Encounter((dc.UAV("A", 0.0, 0.0, 0.0, 8.0, paper), dc.UAV("B", 0.0, 2000.0, 180.0, 8.0, paper)),
+                       d_min=1852.0)
+    res = dc.solve(enc)
+    assert res.status is dc.Status.INFEASIBLE and res.dynamic and "keeps" in res.reason
+    check = res.verify()
+    assert not check.ok and check.min_separation == pytest.approx(res.separations[0].distance, rel=1e-6)
+    assert 0.9 * enc.d_min < check.min_separation < enc.d_min
