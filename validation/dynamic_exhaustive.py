@@ -19,7 +19,8 @@ own). SLSQP meets its constraints only to its own tolerance, so it is given them
 :data:`CONSTRAINT_MARGIN` (in the NLP's scaled units): its points are strictly feasible and the price of
 the margin is far below :data:`OBJECTIVE_RTOL`. A point counts when every constraint of the model holds
 at it (re-evaluated) **and** its Resolution passes ``verify()`` (a fine simulation of the flight that shares
-no code with the NLP). The reference is the cheapest counted point over all combinations.
+no code with the NLP; flown only when it would be the cheapest so far). The reference is the cheapest
+counted point over all combinations.
 
 A case (encounter, method) passes when ``solve``'s answer is verified and its objective is at most the
 reference's times ``1 + OBJECTIVE_RTOL``. The encounters and permission variants are those of
@@ -162,13 +163,16 @@ def slsqp(setup):
     return np.clip(result.x, setup.lbx, setup.ubx)
 
 
-def counted(model: DynamicModel, problem: Problem, setup, x, choice: Choice, start: str) -> Point | None:
-    """The point, when the model's constraints hold at x and its Resolution passes ``verify()``."""
+def feasible(model: DynamicModel, setup, x) -> dict | None:
+    """The model's reading of x when every constraint of the model holds there (re-evaluated), else None."""
     ok, motion = model.motion(setup, x)
-    if not ok:
-        return None
+    return motion if ok else None
+
+
+def verified(model: DynamicModel, problem: Problem, setup, motion: dict, choice: Choice, start: str) -> Point | None:
+    """The point, when its Resolution passes ``verify()`` (the fine simulation), else None."""
     motion["closest"] = model.closest(setup, motion)
-    objective = float(setup.nlp.objective(x, setup.p))
+    objective = float(setup.nlp.objective(motion["x"], setup.p))
     res = dynamic_resolution(problem, motion, objective, SolverStats("slsqp", 0, 0.0, 0.0, 1), ())
     check = res.verify()
     if not check.ok:
@@ -178,7 +182,8 @@ def counted(model: DynamicModel, problem: Problem, setup, x, choice: Choice, sta
 
 
 def reference(enc: Encounter, seed: int, count: int = RANDOM_STARTS) -> Reference:
-    """The cheapest counted point over every combination × ``1 + count`` starts."""
+    """The cheapest counted point over every combination × ``1 + count`` starts (a feasible point is
+    flown by ``verify()`` only when it would be the cheapest so far: the others cannot be the reference)."""
     t = time.perf_counter()
     problem = Problem(enc, Weights(), Limits())
     model = DynamicModel(problem, Weights())
@@ -191,11 +196,14 @@ def reference(enc: Encounter, seed: int, count: int = RANDOM_STARTS) -> Referenc
             lag = 1.0 if k == 0 else float(rng.uniform(0.5, 2.0))
             setup = model.setup(theta, speed, choice.sides, choice.laws, lag)
             solves += 1
-            point = counted(model, problem, setup, slsqp(setup), choice, "nearest" if k == 0 else f"random {k}")
-            if point is not None:
-                points += 1
-                if best is None or point.objective < best.objective:
-                    best = point
+            x = slsqp(setup)
+            motion = feasible(model, setup, x)
+            if motion is None:
+                continue
+            points += 1
+            if best is None or float(setup.nlp.objective(x, setup.p)) < best.objective:
+                point = verified(model, problem, setup, motion, choice, "nearest" if k == 0 else f"random {k}")
+                best = point if point is not None else best
     return Reference(best, len(every), solves, points, time.perf_counter() - t)
 
 
