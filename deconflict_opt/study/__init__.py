@@ -5,7 +5,10 @@ distribution within bounds) and a :class:`Sampler`. :func:`run_study` solves eve
 process, on a local process pool or on a Dask cluster — and writes the results in chunk files as
 they come (atomically, each recorded with its sha256 in the manifest), so that a crash loses at most
 the chunks in flight and a rerun resumes where it stopped, solving again any chunk that does not check
-out. :func:`load_results` reads them back as one pandas DataFrame (a damaged chunk: :class:`ChunkError`);
+out. SIGINT and SIGTERM stop a run keeping its finished chunks (:class:`StudyInterrupted`); worker
+processes that die are replaced, a lost Dask scheduler ends the run (:class:`StudyError`).
+:func:`local_cluster` starts Dask workers configured for the solves. :func:`load_results` reads the
+chunks back as one pandas DataFrame (a damaged chunk: :class:`ChunkError`);
 :func:`sobol_indices` and :func:`morris_indices` (SALib) and :func:`plot_scatter` / :func:`plot_indices` analyse them.
 :func:`load_study` reads a study file; :func:`study_main` is what ``deconflict study`` runs.
 
@@ -42,10 +45,11 @@ Needs the ``study`` extra (pandas, SALib, distributed, pyarrow, tqdm), imported 
 from __future__ import annotations
 
 from .analysis import morris_indices, plot_indices, plot_scatter, sobol_indices
+from .engines import StudyError, StudyInterrupted, local_cluster
 from .files import load_study, study_main, summary
 from .run import BadChunk, ChunkError, StudyRun, load_results, run_study, solve_chunk
 from .spec import Distribution, Parameter, Sampler, Study, sample_seed
 
-__all__ = ["BadChunk", "ChunkError", "Distribution", "Parameter", "Sampler", "Study", "StudyRun", "load_results",
-           "load_study", "morris_indices", "plot_indices", "plot_scatter", "run_study", "sample_seed", "sobol_indices",
-           "solve_chunk", "study_main", "summary"]
+__all__ = ["BadChunk", "ChunkError", "Distribution", "Parameter", "Sampler", "Study", "StudyError", "StudyInterrupted",
+           "StudyRun", "load_results", "load_study", "local_cluster", "morris_indices", "plot_indices", "plot_scatter",
+           "run_study", "sample_seed", "sobol_indices", "solve_chunk", "study_main", "summary"]

@@ -13,6 +13,7 @@ import numpy as np
 from .. import _checks
 from ..errors import DeconflictError, InvalidInputError, InvalidTypeError
 from .analysis import morris_indices, plot_indices, plot_scatter, sobol_indices
+from .engines import StudyError, StudyInterrupted
 from .run import StudyRun, load_results, run_study
 from .spec import Parameter, Sampler, Study, check_outputs, count, enum
 from .targets import parse_target
@@ -200,15 +201,20 @@ def study_main(path, out_dir, workers: int | None = None, scheduler: str | None 
     """Run a study file to the end (resuming), print a summary and write figures to ``out_dir``.
 
     What ``deconflict study FILE.toml --out DIR [--workers N | --scheduler tcp://HOST:PORT]
-    [--chunk-size N]`` runs (``chunk_size`` overrides the file's). Returns the exit code: 0, or 2
-    after printing the error of a bad study file or argument.
+    [--chunk-size N]`` runs (``chunk_size`` overrides the file's). Returns the exit code: 0; 2 after
+    printing the error of a bad study file or argument; 1 after a run that could not go on (its Dask
+    scheduler lost, ...); 130 after SIGINT, 143 after SIGTERM (128 + the signal, as a shell reports a
+    process the signal ended). Both of the last say how many samples are saved: a rerun resumes.
     """
     try:
         study = load_study(path)
         run = run_study(study, out_dir, workers=workers, scheduler=scheduler, chunk_size=chunk_size)
+    except StudyInterrupted as exc:
+        print(exc, file=sys.stderr)
+        return 128 + exc.signal
     except DeconflictError as exc:
         print(f"deconflict study: error: {exc}", file=sys.stderr)
-        return 2
+        return 1 if isinstance(exc, StudyError) else 2
     results = load_results(out_dir)
     for line in summary(study, run, results):
         print(line)

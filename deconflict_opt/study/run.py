@@ -22,6 +22,8 @@ from ..encounter import Encounter
 from .. import _checks
 from ..errors import InvalidInputError, InvalidTypeError
 from ._optional import require
+from .engines import (StudyError, StudyInterrupted, Task, dask_client, interruptible, run_dask, run_processes,
+                      run_serial, signal_of, slots)
 from .spec import SUMMARY_OUTPUTS, UAV_OUTPUTS, Study, count, sample_seed
 
 
@@ -321,8 +323,11 @@ def run_study(study: Study, out_dir, workers: int | None = None, scheduler: str 
     workers : int, optional
         Local worker processes (None or 1: this process). They are spawned, not forked (a clean
         interpreter each): a script that uses them needs the ``if __name__ == "__main__":`` guard.
+        A worker that dies is replaced and its chunks solved again; workers exit with this process.
     scheduler : str, optional
-        Address of a Dask scheduler (``tcp://host:8786``): the samples run on its workers.
+        Address of a Dask scheduler (``tcp://host:8786``): the samples run on its workers, which may
+        die and be replaced (the scheduler runs their tasks again). Worker configuration:
+        docs/running_on_a_cluster.md.
     client : distributed.Client, optional
         A Dask client to use instead (not closed here).
     chunk_size : int, optional
@@ -335,6 +340,14 @@ def run_study(study: Study, out_dir, workers: int | None = None, scheduler: str 
     Returns
     -------
     StudyRun
+
+    Raises
+    ------
+    StudyInterrupted
+        On SIGINT or SIGTERM (a KeyboardInterrupt): the workers stopped, every finished chunk kept.
+    StudyError
+        The Dask scheduler lost, frozen or unreachable, or worker processes dying again and again
+        (:mod:`.engines` gives the times); every finished chunk kept.
     """
     if not isinstance(study, Study):
         raise InvalidTypeError(f"study must be a Study, got {study!r}")
@@ -353,85 +366,48 @@ def run_study(study: Study, out_dir, workers: int | None = None, scheduler: str 
     out = _checks.writable_folder("out_dir", out_dir)  # before connecting or solving: a file there ended in a traceback
     t0 = time.perf_counter()
     engine = "dask" if scheduler is not None or client is not None else "processes" if engines else "serial"
-    with _dask_client(scheduler, client) if engine == "dask" else contextlib.nullcontext() as client:
-        slots = _slots(client) if engine == "dask" else workers or 1
-        manifest = _open_manifest(study, out, chunk_size, fmt, slots)
+    with dask_client(scheduler, client) if engine == "dask" else contextlib.nullcontext() as client:
+        manifest = _open_manifest(study, out, chunk_size, fmt, slots(client) if engine == "dask" else workers or 1)
         chunk_size = manifest["chunk_size"]
         values = study.sample_values()
         starts = range(0, len(values), chunk_size)
         pending, bad = _bad_chunks(out, manifest, len(starts))
         for b in bad:  # said now, not after the run: the user learns at once that results were damaged
             print(f"study {study.name!r}: {b.file} solved again: {b.reason}", file=sys.stderr)
-        tasks = [(j, starts[j], values[starts[j]:starts[j] + chunk_size]) for j in pending]
-        todo = sum(len(v) for _, _, v in tasks)
+        tasks = [Task(j, starts[j], values[starts[j]:starts[j] + chunk_size]) for j in pending]
+        todo = sum(len(t.values) for t in tasks)
         _solve_tasks(study, out, manifest, tasks, engine, workers, client, progress)
     return StudyRun(out, len(values), len(starts), todo, len(values) - todo, time.perf_counter() - t0, engine,
                     chunk_size, tuple(bad))
 
 
-def _solve_tasks(study, out: Path, manifest: dict, tasks, engine: str, workers, client, progress) -> None:
-    """Run the tasks on the engine, writing each chunk as it comes, with a progress bar in samples."""
+def _saved(manifest: dict) -> int:
+    """Samples whose chunks the manifest records."""
+    return sum(record["rows"] for record in manifest["chunks"].values())
+
+
+def _solve_tasks(study, out: Path, manifest: dict, tasks: list[Task], engine: str, workers, client,
+                 progress) -> None:
+    """Run the tasks on the engine, writing each chunk as it comes, with a progress bar in samples.
+    An interrupt (SIGINT, SIGTERM) or a lost engine stops it with what is saved, said."""
     tqdm = require("tqdm").tqdm
-    bar = tqdm(total=sum(len(v) for _, _, v in tasks), unit="sample", desc=study.name,
+    bar = tqdm(total=sum(len(t.values) for t in tasks), unit="sample", desc=study.name,
                disable=not (sys.stderr.isatty() if progress is None else progress))
-    run = {"serial": _run_serial, "processes": _run_processes, "dask": _run_dask}[engine]
+    runs = {"serial": lambda: run_serial(study, tasks, solve_chunk),
+            "processes": lambda: run_processes(study, tasks, solve_chunk, workers),
+            "dask": lambda: run_dask(study, tasks, solve_chunk, client)}
+    samples = study.size
     try:
-        for j, frame in run(study, tasks, workers=workers, client=client):
-            _write_chunk(out, manifest, j, frame)
-            bar.update(len(frame))
+        with interruptible(), contextlib.closing(runs[engine]()) as solved:
+            for chunk in solved:
+                _write_chunk(out, manifest, chunk.chunk, chunk.frame)
+                bar.update(len(chunk.frame))
+    except KeyboardInterrupt as exc:
+        raise StudyInterrupted(_saved(manifest), samples, signal_of(exc)) from exc
+    except StudyError as exc:
+        raise StudyError(exc.reason, _saved(manifest), samples) from exc
     finally:
         bar.close()
-
-
-@contextlib.contextmanager
-def _dask_client(scheduler: str | None, client):
-    """The given Dask client, or one of the scheduler's, closed at the end (only if opened here)."""
-    if client is not None:
-        yield client
-        return
-    try:
-        own = require("distributed").Client(scheduler)
-    except (ValueError, OSError) as exc:  # a malformed address, or no scheduler answering there
-        raise InvalidInputError(f"scheduler {scheduler!r}: cannot connect: {exc}") from None
-    try:
-        yield own
-    finally:
-        own.close()
-
-
-def _slots(client) -> int:
-    """How many tasks a Dask cluster runs at once: its workers' threads."""
-    return max(1, sum(client.nthreads().values()))
-
-
-def _run_serial(study, tasks, **_):
-    for j, start, values in tasks:
-        yield j, solve_chunk(study, start, values)
-
-
-def _run_processes(study, tasks, workers, **_):
-    """A local process pool; spawned (not forked) workers, so each starts clean and builds its own NLPs."""
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
-    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
-    try:
-        futures = {pool.submit(solve_chunk, study, start, values): j for j, start, values in tasks}
-        for future in as_completed(futures):
-            yield futures[future], future.result()
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
-
-
-def _run_dask(study, tasks, client, **_):
-    """On a Dask cluster: the study scattered to every worker once, one task per chunk."""
-    distributed = require("distributed")
-    # a key of its own (hash=False): the content-hashed key is shared with any other client that
-    # scattered the same study, and its release by that client loses this run's tasks' data
-    shared = client.scatter(study, broadcast=True, hash=False)
-    futures = {client.submit(solve_chunk, shared, start, values, pure=False): j for j, start, values in tasks}
-    for future in distributed.as_completed(futures):
-        yield futures[future], future.result()
 
 
 def load_results(out_dir):
