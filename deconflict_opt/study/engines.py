@@ -1,8 +1,8 @@
 """Where a study's chunks are solved — this process, a local process pool or a Dask cluster — and how
 each one stops on a fault or a signal without losing a finished chunk or leaving a process behind.
 
-* SIGINT and SIGTERM (what batch schedulers send) interrupt the run alike (:func:`interruptible`):
-  the pool's workers are terminated, the Dask tasks released, and :func:`~.run.run_study` raises
+* SIGINT and SIGTERM (what batch schedulers send) interrupt the run alike (:func:`interruptible`),
+  a solve in this process being finished first (:func:`solve_whole`): the pool's workers are terminated, the Dask tasks released, and :func:`~.run.run_study` raises
   :class:`StudyInterrupted` saying how much is saved.
 * Pool workers ignore SIGINT (Ctrl-C reaches the whole process group; the parent stops them) and exit
   when their parent dies, even by ``kill -9`` (:func:`_worker_init`).
@@ -82,7 +82,7 @@ class StudyError(DeconflictError):
 
 
 class _Signalled(KeyboardInterrupt):
-    """Raised by the SIGTERM handler, so that SIGTERM unwinds the run as Ctrl-C does."""
+    """Raised by the run's signal handler: SIGTERM unwinds the run as Ctrl-C does, and says which it was."""
 
     def __init__(self, signum: int) -> None:
         super().__init__(signal.Signals(signum).name)
@@ -94,24 +94,63 @@ def signal_of(exc: KeyboardInterrupt) -> int:
     return exc.signum if isinstance(exc, _Signalled) else signal.SIGINT
 
 
+class _Handler:
+    """The SIGINT and SIGTERM handler of a run: it raises :class:`_Signalled`, but not inside a solve
+    (:func:`solve_whole`), whose end it waits for. CasADi turns an exception raised in a solve into a
+    solve stopped early (a warning and a status), which would be recorded as the sample's result and
+    the interrupt lost."""
+
+    def __init__(self) -> None:
+        self.solving = False
+        self.pending: int | None = None
+
+    def __call__(self, signum: int, frame) -> None:
+        if self.solving:
+            self.pending = signum
+        else:
+            raise _Signalled(signum)
+
+
+_HANDLER: _Handler | None = None
+"""The handler while :func:`interruptible` is on in this process."""
+_DEFAULTS = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL}
+
+
 @contextlib.contextmanager
 def interruptible() -> Iterator[None]:
-    """SIGTERM raises (a KeyboardInterrupt) while in this block, as SIGINT does; the handler before is
-    restored after. Only in the main thread (the only one that may set handlers), and only if nobody
-    set a SIGTERM handler of their own."""
-    if threading.current_thread() is not threading.main_thread() or \
-            signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+    """SIGINT and SIGTERM raise a KeyboardInterrupt in this block (after the solve under way, if any:
+    :func:`solve_whole`); the handlers before are restored after. Only in the main thread (the only
+    one that may set handlers), and only for a signal whose handler is Python's default."""
+    global _HANDLER
+    ours = [s for s, default in _DEFAULTS.items() if signal.getsignal(s) is default]
+    if threading.current_thread() is not threading.main_thread() or not ours or _HANDLER is not None:
         yield
         return
-
-    def handler(signum, frame):
-        raise _Signalled(signum)
-
-    signal.signal(signal.SIGTERM, handler)
+    _HANDLER = _Handler()
+    for s in ours:
+        signal.signal(s, _HANDLER)
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        for s in ours:
+            signal.signal(s, _DEFAULTS[s])
+        _HANDLER = None
+
+
+@contextlib.contextmanager
+def solve_whole() -> Iterator[None]:
+    """A solve that a signal does not cut short: the interrupt is raised when it ends."""
+    handler = _HANDLER
+    if handler is None:  # no run of this process (a pool worker) or not interruptible
+        yield
+        return
+    handler.solving = True
+    try:
+        yield
+    finally:
+        handler.solving = False
+        if handler.pending is not None:
+            raise _Signalled(handler.pending)
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ from .. import _checks
 from ..errors import InvalidInputError, InvalidTypeError
 from ._optional import require
 from .engines import (StudyError, StudyInterrupted, Task, dask_client, interruptible, run_dask, run_processes,
-                      run_serial, signal_of, slots)
+                      run_serial, signal_of, slots, solve_whole)
 from .spec import SUMMARY_OUTPUTS, UAV_OUTPUTS, Study, count, sample_seed
 
 
@@ -68,7 +68,8 @@ def _solve_sample(study: Study, index: int, values: np.ndarray) -> dict:
     try:
         enc = study.encounter_at(values)
         t, cpu = time.perf_counter(), time.process_time()
-        res = solve(enc, method=study.method, weights=study.weights, limits=study.limits)
+        with solve_whole():
+            res = solve(enc, method=study.method, weights=study.weights, limits=study.limits)
         seconds, cpu = time.perf_counter() - t, time.process_time() - cpu
     except InvalidInputError as exc:  # a combination of bounds the library refuses: recorded, not dropped
         row.update(_invalid(study, str(exc)))
