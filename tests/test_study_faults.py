@@ -88,9 +88,9 @@ class Cli:
                                      text=True)
 
     def first_chunk(self, timeout: float = 120.0) -> None:
-        """Wait until a chunk is on disk (the workers are up and busy, most chunks still to go)."""
+        """Wait until a chunk is saved (the workers are up and busy, most chunks still to go)."""
         deadline = time.monotonic() + timeout
-        while not list(self.out.glob("chunk-*")):
+        while not _recorded(self.out):
             if self.proc.poll() is not None or time.monotonic() > deadline:
                 pytest.fail(f"no chunk written (exit code {self.proc.poll()}): {self.proc.communicate()[1]}")
             time.sleep(0.01)
@@ -120,6 +120,14 @@ def cli():
             run.proc.communicate()
 
 
+def _recorded(out: Path) -> list[str]:
+    """The chunks the manifest records (a chunk file is on disk a moment before)."""
+    try:
+        return sorted(json.loads((out / "study.json").read_text())["chunks"])
+    except FileNotFoundError:
+        return []
+
+
 def _saved(out: Path) -> int:
     return len(load_results(out))
 
@@ -134,7 +142,7 @@ def _repaired_equals_serial(study_file: Path, out: Path, serial, **engine) -> No
     table equals the serial run's."""
     saved = _saved(out)
     assert 0 < saved < SAMPLES
-    first = min(json.loads((out / "study.json").read_text())["chunks"])  # chunks finish in any order
+    first = _recorded(out)[0]  # chunks finish in any order
     _truncate(out, first)
     run = run_study(load_study(study_file), out, **engine)
     assert first in [b.file for b in run.bad_chunks]  # (with a chunk written but not recorded by a kill -9)
@@ -245,7 +253,7 @@ def _address(address_file: Path, scheduler: subprocess.Popen, timeout: float = 6
 
 @pytest.fixture
 def clusters(tmp_path):
-    """Start Dask clusters, each stopped at the end."""
+    """Start Dask clusters of a test's own (to kill or freeze), each stopped at the end."""
     pytest.importorskip("distributed")  # in the dev extra: there it runs
     started = []
 
@@ -258,9 +266,13 @@ def clusters(tmp_path):
         c.stop()
 
 
-@pytest.fixture
-def cluster(clusters) -> DaskCluster:
-    return clusters()
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    """The cluster the tests share: its workers may be killed (their nannies start new ones), not its scheduler."""
+    pytest.importorskip("distributed")
+    shared = DaskCluster(tmp_path_factory.mktemp("cluster"))
+    yield shared
+    shared.stop()
 
 
 def test_the_documented_worker_configuration_leaves_malloc_trim_unset(cluster):
@@ -292,24 +304,24 @@ def test_a_killed_dask_study_resumes_on_the_same_cluster(study_file, serial, tmp
     _repaired_equals_serial(study_file, tmp_path / "out", serial, scheduler=cluster.address)
 
 
-def test_a_killed_scheduler_ends_the_run_at_once_with_what_is_saved(study_file, serial, tmp_path, cli, clusters):
-    cluster = clusters()
-    run = cli(study_file, tmp_path / "out", "--scheduler", cluster.address)
+def test_a_killed_scheduler_ends_the_run_at_once_with_what_is_saved(study_file, serial, tmp_path, cli, clusters,
+                                                                     cluster):
+    own = clusters()
+    run = cli(study_file, tmp_path / "out", "--scheduler", own.address)
     run.first_chunk()
-    cluster.scheduler.kill()
+    own.scheduler.kill()
     ended = run.end()
     assert ended.code == 1 and ended.seconds < EXIT_WITHIN
-    saved = _saved(tmp_path / "out")
     last = ended.stderr.strip().splitlines()[-1]
-    assert last == (f"deconflict study: error: lost the connection to the Dask scheduler at {cluster.address} (it "
-                    f"stopped, or its machine or the network went down); {saved} of 240 samples saved; rerun to resume")
-    cluster.stop()
-    _repaired_equals_serial(study_file, tmp_path / "out", serial, scheduler=clusters().address)
+    assert last == (f"deconflict study: error: lost the connection to the Dask scheduler at {own.address} (it stopped, "
+                    f"or its machine or the network went down); {_saved(tmp_path / 'out')} of 240 samples saved; "
+                    "rerun to resume")
+    _repaired_equals_serial(study_file, tmp_path / "out", serial, scheduler=cluster.address)  # any cluster will do
 
 
-def test_a_frozen_scheduler_ends_the_run_after_the_heartbeat_timeout(study_file, serial, tmp_path, clusters,
+def test_a_frozen_scheduler_ends_the_run_after_the_heartbeat_timeout(study_file, serial, tmp_path, clusters, cluster,
                                                                       monkeypatch):
-    cluster = clusters()
+    own = clusters()
     monkeypatch.setattr(engines, "HEARTBEAT", 0.5)
     monkeypatch.setattr(engines, "SCHEDULER_TIMEOUT", 1.0)
     monkeypatch.setattr(engines, "CLOSE_TIMEOUT", 1.0)
@@ -317,18 +329,18 @@ def test_a_frozen_scheduler_ends_the_run_after_the_heartbeat_timeout(study_file,
     frozen = []
 
     def freeze_after_the_first_chunk():
-        while not list(out.glob("chunk-*")):
+        while not _recorded(out):
             time.sleep(0.01)
-        cluster.scheduler.send_signal(signal.SIGSTOP)
+        own.scheduler.send_signal(signal.SIGSTOP)
         frozen.append(time.monotonic())
 
     threading.Thread(target=freeze_after_the_first_chunk, daemon=True).start()
     with pytest.raises(StudyError, match="did not answer within 1 s .*samples saved; rerun to resume") as caught:
-        run_study(load_study(study_file), out, scheduler=cluster.address)
-    assert time.monotonic() - frozen[0] < 0.5 + 1.0 + 1.0 + 2.0  # heartbeat, answer, close, slack
+        run_study(load_study(study_file), out, scheduler=own.address)
+    # a heartbeat, or a result's fetch; the answer; the client's close; slack
+    assert time.monotonic() - frozen[0] < 1.0 + 1.0 + 1.0 + 2.0
     assert caught.value.saved == _saved(out)
-    cluster.stop()
-    _repaired_equals_serial(study_file, out, serial, scheduler=clusters().address)
+    _repaired_equals_serial(study_file, out, serial, scheduler=cluster.address)
 
 
 def test_an_unreachable_scheduler_ends_the_run_within_the_connect_timeout(study_file, tmp_path, monkeypatch):

@@ -309,13 +309,18 @@ def _wait_some(client, pending: set):
 
 
 def _result(client, future):
+    """A finished task's result, fetched from its worker through the scheduler: a frozen scheduler
+    would hold it for ever, so it is asked whether it is alive every :data:`SCHEDULER_TIMEOUT`."""
     distributed = require("distributed")
-    try:
-        return future.result()
-    except distributed.client.CancelledError as exc:
-        raise _lost(client) from exc
-    except distributed.KilledWorker as exc:
-        raise StudyError(f"a chunk's task was on workers that all died while running it: {exc}") from exc
+    while True:
+        try:
+            return future.result(timeout=SCHEDULER_TIMEOUT)
+        except TimeoutError:
+            _check_scheduler(client, waiting=True)
+        except (distributed.client.CancelledError, OSError) as exc:  # OSError: the fetch's connection closed
+            raise _lost(client) from exc
+        except distributed.KilledWorker as exc:
+            raise StudyError(f"a chunk's task was on workers that all died while running it: {exc}") from exc
 
 
 def _lost(client) -> StudyError:
