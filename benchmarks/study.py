@@ -9,8 +9,8 @@ one run with the engines taking turns in each round, so the ratios compare like 
 * serial: this process, its NLP already built (as in a long study);
 * 2 local processes: including the start-up of the spawned pool (each worker imports the library and
   builds its NLP once; measured alone too);
-* 2 Dask workers (``LocalCluster(n_workers=2, processes=True, threads_per_worker=1)``, started once):
-  the steady state of a cluster.
+* 2 Dask workers (:func:`~deconflict_opt.study.local_cluster`: processes of one thread each, without
+  the nanny's malloc trim), started once: the steady state of a cluster.
 
 Parallel efficiency = serial time / (2 × parallel time); the target is >= 80 %. On a machine whose
 cores are busy with other work the parallel figures are lower bounds: the table says how loaded it
@@ -32,7 +32,7 @@ from pathlib import Path
 
 from benchmarks.analytic import median_time, record
 from deconflict_opt import KNOT, NMI, Encounter, Pair, Vehicle
-from deconflict_opt.study import Parameter, Study, load_results, run_study
+from deconflict_opt.study import Parameter, Study, load_results, local_cluster, run_study
 
 RESULTS = Path(__file__).with_name("results") / "study.txt"
 FIG7 = Pair(90, 3 * NMI, 45, 15 * KNOT, 315, 20 * KNOT, NMI)
@@ -62,8 +62,6 @@ def one_run(study: Study, **engine):
 
 
 def run(quick: bool) -> list[tuple[str, str, str]]:
-    from distributed import Client, LocalCluster
-
     warnings.simplefilter("ignore")
     n, reps, big = (200, 1, 1000) if quick else (2000, 3, 10_000)
     study = course_study(n, chunk_size=max(n // 20, 1))
@@ -72,8 +70,7 @@ def run(quick: bool) -> list[tuple[str, str, str]]:
     startup = median_time(one_run(course_study(2, chunk_size=1), workers=2), reps)
     rows.append(("start-up of a 2-process pool (2-sample study)", f"{startup:.2f} s",
                  "spawned workers import the library and build their NLP"))
-    with LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cluster, \
-            Client(cluster) as client:
+    with local_cluster(2) as client:
         engines = {"serial": {}, "2 local processes": {"workers": 2}, "2 Dask workers": {"client": client}}
         seconds, cpu = _interleaved(study, engines, reps)
         serial = seconds["serial"]

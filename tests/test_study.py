@@ -5,6 +5,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import os
 import pickle
 import subprocess
 import sys
@@ -14,8 +15,8 @@ import numpy as np
 import pytest
 
 from deconflict_opt import KNOT, NMI, Encounter, InvalidInputError, KeepOutZone, Pair, Status, Vehicle, Weights, solve
-from deconflict_opt.study import (Parameter, Sampler, Study, load_results, load_study, morris_indices, plot_indices,
-                                  plot_scatter, run_study, sample_seed, sobol_indices, study_main)
+from deconflict_opt.study import (Parameter, Sampler, Study, load_results, load_study, local_cluster, morris_indices,
+                                  plot_indices, plot_scatter, run_study, sample_seed, sobol_indices, study_main)
 from deconflict_opt.study import run as study_run
 from independent import d_min_of
 
@@ -374,14 +375,15 @@ def test_csv_chunks_read_back_as_parquet_ones(tmp_path):
 
 
 def test_serial_process_pool_and_dask_give_the_same_results_and_build_once_per_worker(tmp_path):
-    distributed = pytest.importorskip("distributed")
+    pytest.importorskip("distributed")
     study = _study(sampler="saltelli", samples=4, seed=9, chunk_size=2)  # 16 samples in 8 chunks
     run_study(study, tmp_path / "serial")
     assert run_study(study, tmp_path / "pool", workers=2).engine == "processes"
-    with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cluster, \
-            distributed.Client(cluster) as client:
+    with local_cluster(2) as client:
+        # the workers without the nanny's malloc trim (40 % more CPU per IPOPT solve)
+        assert list(client.run(os.environ.get, "MALLOC_TRIM_THRESHOLD_").values()) == [None, None]
         assert run_study(study, tmp_path / "dask", client=client).engine == "dask"
-        assert run_study(study, tmp_path / "address", scheduler=cluster.scheduler_address).engine == "dask"
+        assert run_study(study, tmp_path / "address", scheduler=client.scheduler.address).engine == "dask"
     serial = load_results(tmp_path / "serial")
     # each worker process compiled the NLP once, for its first sample, whatever number of chunks it ran;
     # the same Dask workers, given the study again, compiled nothing

@@ -311,7 +311,7 @@ def test_a_killed_scheduler_ends_the_run_at_once_with_what_is_saved(study_file, 
     run.first_chunk()
     own.scheduler.kill()
     ended = run.end()
-    assert ended.code == 1 and ended.seconds < EXIT_WITHIN
+    assert ended.code == 1 and ended.seconds < EXIT_WITHIN and "Traceback" not in ended.stderr
     last = ended.stderr.strip().splitlines()[-1]
     assert last == (f"deconflict study: error: lost the connection to the Dask scheduler at {own.address} (it stopped, "
                     f"or its machine or the network went down); {_saved(tmp_path / 'out')} of 240 samples saved; "

@@ -273,8 +273,23 @@ def dask_client(scheduler: str | None, client):
     try:
         yield own
     finally:
-        with contextlib.suppress(OSError, TimeoutError):
+        with contextlib.suppress(OSError, TimeoutError), _quiet("distributed.client"):
             own.close(timeout=CLOSE_TIMEOUT)
+
+
+@contextlib.contextmanager
+def _quiet(logger: str) -> Iterator[None]:
+    """Silence a logger: closing a client whose scheduler is lost logs the traceback of its cancelled
+    reconnection, after the run has said what happened."""
+    import logging
+
+    log = logging.getLogger(logger)
+    level = log.level
+    log.setLevel(logging.CRITICAL + 1)
+    try:
+        yield
+    finally:
+        log.setLevel(level)
 
 
 def slots(client) -> int:
