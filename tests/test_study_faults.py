@@ -350,3 +350,17 @@ def test_an_unreachable_scheduler_ends_the_run_within_the_connect_timeout(study_
     with pytest.raises(StudyError, match="cannot reach the Dask scheduler at tcp://127.0.0.1:9 within 1 s"):
         run_study(load_study(study_file), tmp_path / "out", scheduler="tcp://127.0.0.1:9")
     assert time.monotonic() - t < 5.0 and not (tmp_path / "out").exists()
+
+
+def _exit_at_once(study, start, values):
+    """A chunk that kills the worker process solving it (run in a pool worker)."""
+    os._exit(3)
+
+
+def test_a_chunk_that_kills_every_worker_ends_the_run(study_file, monkeypatch, capsys):
+    monkeypatch.setattr(engines, "POOL_RESTARTS", 1)
+    study = load_study(study_file)
+    tasks = [engines.Task(0, 0, study.sample_values()[:8])]
+    with pytest.raises(StudyError, match=r"worker processes died 2 times"):
+        list(engines.run_processes(study, tasks, _exit_at_once, workers=1))
+    assert "a worker process died; a new pool solves the unfinished chunks (1)" in capsys.readouterr().err

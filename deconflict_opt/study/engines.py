@@ -23,11 +23,15 @@ import sys
 import threading
 from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import DeconflictError, InvalidInputError
 from ._optional import require
+
+if TYPE_CHECKING:
+    import pandas
 
 HEARTBEAT = 5.0
 """Seconds without a finished chunk after which the Dask scheduler is asked whether it is alive."""
@@ -167,7 +171,7 @@ class Solved:
     """A chunk's result rows (a DataFrame), as an engine hands them back."""
 
     chunk: int
-    frame: object
+    frame: pandas.DataFrame
 
 
 def run_serial(study, tasks: list[Task], solve) -> Iterator[Solved]:
@@ -185,7 +189,7 @@ def run_processes(study, tasks: list[Task], solve, workers: int) -> Iterator[Sol
     left = {task.chunk: task for task in tasks}
     for restart in range(POOL_RESTARTS + 1):
         if restart:
-            print(f"a worker process died; {len(left)} chunks go to a new pool", file=sys.stderr)
+            print(f"a worker process died; a new pool solves the unfinished chunks ({len(left)})", file=sys.stderr)
         yield from _pool_round(study, left, solve, workers)
         if not left:
             return
@@ -226,7 +230,11 @@ def _pool(workers: int):
 
 
 def _terminate(pool) -> None:
-    # Python < 3.14 has no public way (ProcessPoolExecutor.terminate_workers) to the worker processes
+    """Terminate the pool's workers at once: Python 3.14's ``terminate_workers``; before it, through
+    the pool's table of its processes (private, the only way there)."""
+    if hasattr(pool, "terminate_workers"):
+        pool.terminate_workers()
+        return
     processes = list((getattr(pool, "_processes", None) or {}).values())
     for p in processes:
         p.terminate()
