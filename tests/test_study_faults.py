@@ -153,6 +153,33 @@ def _repaired_equals_serial(study_file: Path, out: Path, serial, **engine) -> No
 # ----------------------------------------------------------------- serial and a process pool
 
 
+def test_a_signal_during_a_solve_is_raised_when_the_solve_ends():
+    """CasADi would turn it into a solve stopped early, recorded as the sample's result."""
+    finished = []
+    with pytest.raises(KeyboardInterrupt) as caught, engines.interruptible():
+        with engines.solve_whole():
+            signal.raise_signal(signal.SIGTERM)
+            finished.append(True)
+    assert finished and engines.signal_of(caught.value) == signal.SIGTERM
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_a_run_leaves_its_callers_sigterm_handler_alone():
+    def mine(signum, frame):
+        pass
+
+    previous = signal.signal(signal.SIGTERM, mine)
+    try:
+        with engines.interruptible():
+            assert signal.getsignal(signal.SIGTERM) is mine  # theirs, not the run's
+            assert signal.getsignal(signal.SIGINT) is not signal.default_int_handler
+        assert signal.getsignal(signal.SIGTERM) is mine
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=lambda s: s.name)
 def test_a_signal_stops_a_pool_run_keeping_its_chunks_and_no_worker(study_file, serial, tmp_path, cli, signum):
     run = cli(study_file, tmp_path / "out", "--workers", "2")
