@@ -234,23 +234,30 @@ WORKER_ENV = {"DASK_DISTRIBUTED__NANNY__PRE_SPAWN_ENVIRON__MALLOC_TRIM_THRESHOLD
 
 
 class DaskCluster:
-    """``dask scheduler`` and two ``dask worker`` s (each with its nanny), processes of their own."""
+    """``dask scheduler`` and ``dask worker`` s (each with its nanny), processes of their own."""
 
-    def __init__(self, folder: Path) -> None:
+    def __init__(self, folder: Path, workers: int = 2) -> None:
         folder.mkdir(parents=True, exist_ok=True)
-        env = {**os.environ, **WORKER_ENV}
+        self.folder = folder
+        self.env = {**os.environ, **WORKER_ENV}
         address_file = folder / "scheduler.json"
         address_file.unlink(missing_ok=True)
         self.scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host",
                                            "127.0.0.1", "--port", "0", "--no-dashboard", "--scheduler-file",
-                                           str(address_file)], env=env, stderr=subprocess.DEVNULL)
+                                           str(address_file)], env=self.env, stderr=subprocess.DEVNULL)
         self.address = _address(address_file, self.scheduler)
-        self.workers = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", self.address,
-                                          "--nthreads", "1", "--no-dashboard", "--local-directory", str(folder)],
-                                         env=env, stderr=subprocess.DEVNULL) for _ in range(2)]
-        distributed = pytest.importorskip("distributed")
-        with distributed.Client(self.address, timeout=30) as client:
-            client.wait_for_workers(2, timeout=60)
+        self.workers: list[subprocess.Popen] = []
+        for _ in range(workers):
+            self.add_worker()
+        if workers:
+            distributed = pytest.importorskip("distributed")
+            with distributed.Client(self.address, timeout=30) as client:
+                client.wait_for_workers(workers, timeout=60)
+
+    def add_worker(self) -> None:
+        self.workers.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", self.address,
+                                              "--nthreads", "1", "--no-dashboard", "--local-directory",
+                                              str(self.folder)], env=self.env, stderr=subprocess.DEVNULL))
 
     def worker_processes(self) -> list:
         """The processes that run the tasks (the nannies' children)."""
@@ -284,8 +291,8 @@ def clusters(tmp_path):
     pytest.importorskip("distributed")  # in the dev extra: there it runs
     started = []
 
-    def start() -> DaskCluster:
-        started.append(DaskCluster(tmp_path / f"cluster-{len(started)}"))
+    def start(workers: int = 2) -> DaskCluster:
+        started.append(DaskCluster(tmp_path / f"cluster-{len(started)}", workers))
         return started[-1]
 
     yield start
@@ -329,6 +336,19 @@ def test_a_killed_dask_study_resumes_on_the_same_cluster(study_file, serial, tmp
         assert ended.code == 143 and ended.seconds < EXIT_WITHIN
         assert ended.stderr.strip().splitlines()[-1] == INTERRUPTED.format(_saved(tmp_path / "out"))
     _repaired_equals_serial(study_file, tmp_path / "out", serial, scheduler=cluster.address)
+
+
+def test_a_cluster_without_workers_is_waited_for(study_file, serial, tmp_path, clusters, monkeypatch, capsys):
+    monkeypatch.setattr(engines, "HEARTBEAT", 0.2)
+    own = clusters(workers=0)
+    joins = threading.Timer(1.0, own.add_worker)  # after the run has found none
+    joins.start()
+    try:
+        run_study(load_study(study_file), tmp_path / "out", scheduler=own.address)
+    finally:
+        joins.join()  # before the fixture stops the cluster's processes
+    assert "the Dask cluster has no workers: waiting for some to join" in capsys.readouterr().err
+    _same_results(load_results(tmp_path / "out"), serial)
 
 
 def test_a_killed_scheduler_ends_the_run_at_once_with_what_is_saved(study_file, serial, tmp_path, cli, clusters,
