@@ -353,7 +353,7 @@ def test_a_cluster_without_workers_is_waited_for(study_file, serial, tmp_path, c
 
 def test_a_killed_scheduler_ends_the_run_at_once_with_what_is_saved(study_file, serial, tmp_path, cli, clusters,
                                                                      cluster):
-    own = clusters()
+    own = clusters(workers=1)  # one is enough to be busy when the scheduler goes
     run = cli(study_file, tmp_path / "out", "--scheduler", own.address)
     run.first_chunk()
     own.scheduler.kill()
@@ -368,7 +368,7 @@ def test_a_killed_scheduler_ends_the_run_at_once_with_what_is_saved(study_file, 
 
 def test_a_frozen_scheduler_ends_the_run_after_the_heartbeat_timeout(study_file, serial, tmp_path, clusters, cluster,
                                                                       monkeypatch):
-    own = clusters()
+    own = clusters(workers=1)  # one is enough to be busy when the scheduler goes
     monkeypatch.setattr(engines, "HEARTBEAT", 0.5)
     monkeypatch.setattr(engines, "SCHEDULER_TIMEOUT", 1.0)
     monkeypatch.setattr(engines, "CLOSE_TIMEOUT", 1.0)
