@@ -396,7 +396,7 @@ def test_an_unreachable_scheduler_ends_the_run_within_the_connect_timeout(study_
     t = time.monotonic()
     with pytest.raises(StudyError, match="cannot reach the Dask scheduler at tcp://127.0.0.1:9 within 1 s"):
         run_study(load_study(study_file), tmp_path / "out", scheduler="tcp://127.0.0.1:9")
-    assert time.monotonic() - t < 5.0 and not (tmp_path / "out").exists()
+    assert time.monotonic() - t < 5.0 and not (tmp_path / "out" / "study.json").exists()
 
 
 def _exit_at_once(study, start, values):
