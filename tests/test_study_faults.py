@@ -245,14 +245,18 @@ class DaskCluster:
         self.scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host",
                                            "127.0.0.1", "--port", "0", "--no-dashboard", "--scheduler-file",
                                            str(address_file)], env=self.env, stderr=subprocess.DEVNULL)
-        self.address = _address(address_file, self.scheduler)
         self.workers: list[subprocess.Popen] = []
-        for _ in range(workers):
-            self.add_worker()
-        if workers:
-            distributed = pytest.importorskip("distributed")
-            with distributed.Client(self.address, timeout=30) as client:
-                client.wait_for_workers(workers, timeout=60)
+        try:
+            self.address = _address(address_file, self.scheduler)
+            for _ in range(workers):
+                self.add_worker()
+            if workers:
+                distributed = pytest.importorskip("distributed")
+                with distributed.Client(self.address, timeout=30) as client:
+                    client.wait_for_workers(workers, timeout=60)
+        except BaseException:  # not yet in a fixture's hands: nothing else would stop them
+            self.stop()
+            raise
 
     def add_worker(self) -> None:
         self.workers.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", self.address,
