@@ -26,8 +26,8 @@ A case (encounter, method) passes when ``solve``'s answer is verified and its ob
 reference's times ``1 + OBJECTIVE_RTOL``. The encounters and permission variants are those of
 :mod:`validation.dynamic_reference`.
 
-``python -m validation.dynamic_exhaustive [--count 12] [--first 0] [--starts 1] [--workers 2] [--out CSV]
-[--summary TXT]`` writes one row per case as its encounter is done and rewrites the summary after each.
+``python -m validation.dynamic_exhaustive [--count 12] [--first 0 | --seeds S ...] [--starts 1] [--workers 2]
+[--out CSV] [--summary TXT]`` writes one row per case as its encounter is done and rewrites the summary after each.
 """
 
 from __future__ import annotations
@@ -274,12 +274,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m validation.dynamic_exhaustive", description=__doc__.split("\n")[0])
     parser.add_argument("--count", type=int, default=12, help="encounters (seeds first .. first + count - 1)")
     parser.add_argument("--first", type=int, default=0)
+    parser.add_argument("--seeds", type=int, nargs="+", help="these seeds instead of --first/--count")
     parser.add_argument("--starts", type=int, default=RANDOM_STARTS, help="random starts per combination")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--out", type=Path, help="CSV, one row per case")
     parser.add_argument("--summary", type=Path, default=SUMMARY)
     args = parser.parse_args(argv)
-    seeds = range(args.first, args.first + args.count)
+    seeds = args.seeds or range(args.first, args.first + args.count)
     cases: list[Case] = []
     writer = None
     if args.out:
