@@ -220,7 +220,9 @@ def test_json_of_an_infeasible_encounter_with_a_zone(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)  # valid JSON: no Infinity / NaN
     assert out["status"] == "infeasible" and not out["verified"]
     assert [(z["uav"], z["zone"]) for z in out["zones"]] == [("A", "tower"), ("B", "tower"), ("C", "tower")]
-    assert all(m["return_time"] is None for m in out["manoeuvres"])  # instantaneous: held for ever
+    # the continuation's manoeuvre, flown by the vehicles' dynamics: A and C return, B (non-cooperative) holds
+    assert [m["return_time"] is None for m in out["manoeuvres"]] == [False, True, False]
+    assert "keeps" in out["reason"]
 
 
 def test_a_uav_that_keeps_its_speed_shows_no_braking_and_no_negative_zero(capsys):
