@@ -78,6 +78,12 @@ class Ended:
     """From the fault to its end."""
 
 
+def _interruptible() -> None:
+    """Ctrl-C as a terminal gives it: a suite started in the background (``cmd &``, as some CI runners do)
+    has SIGINT ignored, and a child inherits that (Python then installs no handler of its own)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 class Cli:
     """``deconflict study`` in a subprocess (this interpreter, this environment: the same package)."""
 
@@ -85,7 +91,7 @@ class Cli:
         self.out = out
         self.proc = subprocess.Popen([sys.executable, "-m", "deconflict_opt.cli", "study", str(study_file),
                                       "--out", str(out), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                     text=True)
+                                     text=True, preexec_fn=_interruptible)
 
     def first_chunk(self, timeout: float = 120.0) -> None:
         """Wait until a chunk is saved (the workers are up and busy, most chunks still to go)."""
@@ -153,7 +159,15 @@ def _repaired_equals_serial(study_file: Path, out: Path, serial, **engine) -> No
 # ----------------------------------------------------------------- serial and a process pool
 
 
-def test_a_signal_during_a_solve_is_raised_when_the_solve_ends():
+@pytest.fixture
+def default_sigint():
+    """SIGINT handled as in an interactive Python (a suite started in the background has it ignored)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def test_a_signal_during_a_solve_is_raised_when_the_solve_ends(default_sigint):
     """CasADi would turn it into a solve stopped early, recorded as the sample's result."""
     finished = []
     with pytest.raises(KeyboardInterrupt) as caught, engines.interruptible():
