@@ -339,8 +339,9 @@ def _cmd_study(args) -> int:
     except ImportError as exc:
         raise DeconflictError(f"sensitivity studies are not available: {exc}") from exc
     # only when given (None is study_main's default): the call without it is as before
-    chunking = {} if args.chunk_size is None else {"chunk_size": args.chunk_size}
-    return study_main(args.file, args.out, workers=args.workers, scheduler=args.scheduler, **chunking)
+    given = {key: value for key, value in (("chunk_size", args.chunk_size), ("max_hours", args.max_hours))
+             if value is not None}
+    return study_main(args.file, args.out, workers=args.workers, scheduler=args.scheduler, **given)
 
 
 def _cmd_example(args) -> int:
@@ -404,7 +405,10 @@ def _parser() -> argparse.ArgumentParser:
     where.add_argument("--workers", type=int, default=None, metavar="N", help="local worker processes")
     where.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="a Dask scheduler")
     st.add_argument("--chunk-size", type=int, default=None, metavar="N",
-                    help="samples per chunk file (default: the study file's, else a few chunks per worker)")
+                    help="samples per chunk file (default: the study file's, else a few chunks per worker, "
+                         "each a few seconds of solves)")
+    st.add_argument("--max-hours", type=float, default=None, metavar="H",
+                    help="run a study estimated (from a few timed solves) to take longer than H hours (default 24)")
     st.set_defaults(run=_cmd_study)
     return parser
 

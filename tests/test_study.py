@@ -203,6 +203,7 @@ def _counting(monkeypatch, crash_after=None):
 
 def test_resume_after_a_crash_solves_each_remaining_sample_once(tmp_path, monkeypatch):
     study = _study(sampler="lhs", samples=16, seed=5, chunk_size=4)
+    monkeypatch.setattr(study_run, "measure_cost", lambda study, values: study_run.SolveCost(0.0, 0))  # (not counted)
     first = _counting(monkeypatch, crash_after=9)   # chunks 0 and 1 written, chunk 2 cut short
     with pytest.raises(KeyboardInterrupt):
         run_study(study, tmp_path / "crashed")
@@ -334,6 +335,42 @@ def test_a_different_study_is_not_mixed_into_old_results(tmp_path):
 def test_default_chunk_size_gives_each_worker_several_chunks():
     assert [study_run.default_chunk_size(n, w) for n, w in ((20, 2), (20, 1), (3, 4), (1, 8), (10**6, 2))] == \
         [3, 5, 1, 1, study_run.MAX_CHUNK_SIZE]
+
+
+def test_default_chunk_size_holds_a_few_seconds_of_solves():
+    """At a measured 1 s a solve, 10**6 samples on 2 workers are chunked by 10 (was 500: the bar still for
+    500 s at a time); at 1 ms the other bounds decide."""
+    assert study_run.default_chunk_size(10**6, 2, 1.0) == int(study_run.CHUNK_SECONDS)
+    assert study_run.default_chunk_size(10**6, 2, 1e-3) == study_run.MAX_CHUNK_SIZE
+    assert study_run.default_chunk_size(20, 2, 1e-3) == 3 and study_run.default_chunk_size(20, 2, 60.0) == 1
+
+
+def test_a_new_run_sizes_its_chunks_from_timed_solves_and_refuses_one_too_long(tmp_path, monkeypatch):
+    """The first samples are solved, timed, before anything is written: a run estimated beyond max_hours
+    is refused (naming the estimate and how to allow it), leaves no results, and runs when allowed."""
+    study = _study(sampler="lhs", samples=20, seed=6)
+    monkeypatch.setattr(study_run, "measure_cost", lambda study, values: study_run.SolveCost(4000.0, 3))
+    with pytest.raises(InvalidInputError, match=r"about 22.2 h .*max_hours = 10"):
+        run_study(study, tmp_path / "long", max_hours=10.0)
+    assert not (tmp_path / "long" / study_run.MANIFEST).exists()
+    run = run_study(study, tmp_path / "long", max_hours=30.0)
+    assert (run.chunk_size, run.solved) == (1, 20)  # 4000 s a solve: one sample a chunk
+    monkeypatch.undo()
+    cost = study_run.measure_cost(study, study.sample_values())
+    assert cost.timed == study_run.PROBE_SAMPLES and 0.0 < cost.seconds_per_solve < 10.0
+    for bad in (0, -1.0, "2", True):
+        with pytest.raises(InvalidInputError, match="max_hours"):
+            run_study(study, tmp_path / "bad", max_hours=bad)
+
+
+def test_cli_max_hours_allows_a_long_study(tmp_path, monkeypatch, capsys):
+    from deconflict_opt.cli import main
+
+    path = _files(tmp_path)
+    monkeypatch.setattr(study_run, "measure_cost", lambda study, values: study_run.SolveCost(1e5, 3))
+    assert main(["study", str(path), "--out", str(tmp_path / "refused")]) == 2
+    assert "--max-hours" in capsys.readouterr().err
+    assert main(["study", str(path), "--out", str(tmp_path / "allowed"), "--max-hours", "1000"]) == 0
 
 
 def test_default_chunks_give_both_workers_work_and_move_the_bar(tmp_path, monkeypatch):

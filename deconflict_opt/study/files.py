@@ -14,7 +14,7 @@ from .. import _checks
 from ..errors import DeconflictError, InvalidInputError, InvalidTypeError
 from .analysis import morris_indices, plot_indices, plot_scatter, sobol_indices
 from .engines import StudyError, StudyInterrupted
-from .run import StudyRun, load_results, run_study
+from .run import MAX_HOURS, StudyRun, load_results, run_study
 from .spec import Parameter, Sampler, Study, check_outputs, count, enum
 from .targets import parse_target
 
@@ -197,18 +197,20 @@ def _check_spread_units(f, where: str, entry: dict, units: dict) -> None:
 
 
 def study_main(path, out_dir, workers: int | None = None, scheduler: str | None = None,
-               chunk_size: int | None = None) -> int:
+               chunk_size: int | None = None, max_hours: float = MAX_HOURS) -> int:
     """Run a study file to the end (resuming), print a summary and write figures to ``out_dir``.
 
     What ``deconflict study FILE.toml --out DIR [--workers N | --scheduler tcp://HOST:PORT]
-    [--chunk-size N]`` runs (``chunk_size`` overrides the file's). Returns the exit code: 0; 2 after
+    [--chunk-size N] [--max-hours H]`` runs (``chunk_size`` overrides the file's; a new run estimated to
+    take longer than ``max_hours`` is refused). Returns the exit code: 0; 2 after
     printing the error of a bad study file or argument; 1 after a run that could not go on (its Dask
     scheduler lost, ...); 130 after SIGINT, 143 after SIGTERM (128 + the signal, as a shell reports a
     process the signal ended). Both of the last say how many samples are saved: a rerun resumes.
     """
     try:
         study = load_study(path)
-        run = run_study(study, out_dir, workers=workers, scheduler=scheduler, chunk_size=chunk_size)
+        run = run_study(study, out_dir, workers=workers, scheduler=scheduler, chunk_size=chunk_size,
+                        max_hours=max_hours)
     except StudyInterrupted as exc:
         print(exc, file=sys.stderr)
         return 128 + exc.signal

@@ -99,6 +99,12 @@ MAX_CHUNK_SIZE = 500
 """Largest default chunk: what a crash can lose, and the memory a worker's result table takes."""
 TASKS_PER_WORKER = 4
 """Default chunks per worker at least: every worker gets work, and the progress bar moves."""
+CHUNK_SECONDS = 10.0
+"""A default chunk's solves take about this long at most (measured cost): the bar moves every few seconds."""
+PROBE_SAMPLES = 3
+"""Samples a new run solves first, timed (their median), to size its chunks and estimate its duration."""
+MAX_HOURS = 24.0
+"""A new run estimated to take longer than this is refused unless ``max_hours`` allows it."""
 
 
 class ChunkError(InvalidInputError):
@@ -160,10 +166,45 @@ class StudyRun:
     bad_chunks: tuple[BadChunk, ...] = ()
 
 
-def default_chunk_size(samples: int, workers: int) -> int:
+def default_chunk_size(samples: int, workers: int, seconds_per_solve: float = 0.0) -> int:
     """Samples per chunk when none is given: at least :data:`TASKS_PER_WORKER` chunks per worker (so
-    that none idles and the progress bar moves), at most :data:`MAX_CHUNK_SIZE`, at least 1."""
-    return max(1, min(MAX_CHUNK_SIZE, math.ceil(samples / (TASKS_PER_WORKER * workers))))
+    that none idles and the progress bar moves), no more than :data:`CHUNK_SECONDS` of solves at the
+    measured cost, at most :data:`MAX_CHUNK_SIZE`, at least 1."""
+    by_time = math.floor(CHUNK_SECONDS / seconds_per_solve) if seconds_per_solve > 0.0 else MAX_CHUNK_SIZE
+    return max(1, min(MAX_CHUNK_SIZE, by_time, math.ceil(samples / (TASKS_PER_WORKER * workers))))
+
+
+@dataclass(frozen=True)
+class SolveCost:
+    """What a new run measured before it starts: the median seconds of its first samples' solves."""
+
+    seconds_per_solve: float
+    timed: int
+
+    def hours(self, samples: int, workers: int) -> float:
+        """Estimated duration of ``samples`` solves on ``workers``."""
+        return self.seconds_per_solve * samples / max(1, workers) / 3600.0
+
+
+def measure_cost(study: Study, values: np.ndarray) -> SolveCost:
+    """Solve the first :data:`PROBE_SAMPLES` samples here, timed (their results are not kept: their chunk
+    solves them again, so that every chunk is solved the same way)."""
+    times = []
+    for k, v in enumerate(np.asarray(values[:PROBE_SAMPLES], dtype=float)):
+        t = time.perf_counter()
+        _solve_sample(study, k, v)
+        times.append(time.perf_counter() - t)
+    return SolveCost(float(np.median(times)) if times else 0.0, len(times))
+
+
+def _guard_duration(study: Study, cost: SolveCost, workers: int, max_hours: float) -> None:
+    """Refuse a run estimated to take longer than ``max_hours``, before it starts."""
+    hours = cost.hours(study.size, workers)
+    if hours > max_hours:
+        raise InvalidInputError(
+            f"study {study.name!r}: {study.size} samples would take about {hours:.3g} h ({cost.seconds_per_solve:.3g} s a "
+            f"solve, median of {cost.timed} timed, on {workers} worker(s)), more than max_hours = {max_hours:g}; "
+            f"allow it with max_hours (--max-hours), or use fewer samples or more workers")
 
 
 def _chunk_path(out: Path, j: int, fmt: str) -> Path:
@@ -190,12 +231,20 @@ def _read_manifest(out: Path) -> dict | None:
     return manifest
 
 
-def _open_manifest(study: Study, out: Path, chunk_size: int | None, fmt: str, workers: int) -> dict:
+def _open_manifest(study: Study, out: Path, values: np.ndarray, chunk_size: int | None, fmt: str, workers: int,
+                   max_hours: float) -> dict:
     """The manifest of ``out``: the one there (checked to be of the same study and chunking), or a new
-    one, written before any solve. ``chunk_size`` None: the one there, or :func:`default_chunk_size`."""
+    one, written before any solve. A new run first times a few solves (:func:`measure_cost`): its
+    estimated duration is guarded (``max_hours``), and with ``chunk_size`` None its chunks sized for the
+    workers and that cost (:func:`default_chunk_size`); a resumed run keeps its chunking."""
     old = _read_manifest(out)
-    if chunk_size is None:
-        chunk_size = old["chunk_size"] if old else default_chunk_size(study.size, workers)
+    if old is None:
+        cost = measure_cost(study, values)
+        _guard_duration(study, cost, workers, max_hours)
+        if chunk_size is None:
+            chunk_size = default_chunk_size(study.size, workers, cost.seconds_per_solve)
+    elif chunk_size is None:
+        chunk_size = old["chunk_size"]
     info = {"name": study.name, "fingerprint": study.fingerprint(), "samples": study.size, "chunk_size": chunk_size,
             "format": fmt, "sampler": study.sampler.value, "parameters": [p.name for p in study.parameters],
             "chunks": {}}
@@ -309,7 +358,8 @@ def _bad_chunks(out: Path, manifest: dict, chunks: int) -> tuple[list[int], list
 
 
 def run_study(study: Study, out_dir, workers: int | None = None, scheduler: str | None = None, client=None,
-              chunk_size: int | None = None, fmt: str = "parquet", progress: bool | None = None) -> StudyRun:
+              chunk_size: int | None = None, fmt: str = "parquet", progress: bool | None = None,
+              max_hours: float = MAX_HOURS) -> StudyRun:
     """Solve every sample of a study, writing chunk files in ``out_dir``; resume where a run stopped.
 
     Parameters
@@ -337,6 +387,9 @@ def run_study(study: Study, out_dir, workers: int | None = None, scheduler: str 
     fmt : {"parquet", "csv"}
     progress : bool, optional
         Show a progress bar (default: when stderr is a terminal).
+    max_hours : float
+        A new run first solves :data:`PROBE_SAMPLES` samples, timed; one estimated to take longer than
+        this (median cost × samples / workers) is refused before it starts.
 
     Returns
     -------
@@ -353,6 +406,8 @@ def run_study(study: Study, out_dir, workers: int | None = None, scheduler: str 
     if not isinstance(study, Study):
         raise InvalidTypeError(f"study must be a Study, got {study!r}")
     chunk_size = study.chunk_size if chunk_size is None else count("chunk_size", chunk_size)
+    if isinstance(max_hours, bool) or not isinstance(max_hours, (int, float)) or not max_hours > 0:
+        raise InvalidInputError(f"max_hours must be a positive number of hours, got {max_hours!r}")
     if fmt not in FORMATS:
         raise InvalidInputError(f"fmt must be one of {FORMATS}, got {fmt!r}")
     engines = [name for name, given in (("workers", workers not in (None, 1)), ("scheduler", scheduler is not None),
@@ -368,9 +423,10 @@ def run_study(study: Study, out_dir, workers: int | None = None, scheduler: str 
     t0 = time.perf_counter()
     engine = "dask" if scheduler is not None or client is not None else "processes" if engines else "serial"
     with dask_client(scheduler, client) if engine == "dask" else contextlib.nullcontext() as client:
-        manifest = _open_manifest(study, out, chunk_size, fmt, slots(client) if engine == "dask" else workers or 1)
-        chunk_size = manifest["chunk_size"]
         values = study.sample_values()
+        manifest = _open_manifest(study, out, values, chunk_size, fmt,
+                                  slots(client) if engine == "dask" else workers or 1, max_hours)
+        chunk_size = manifest["chunk_size"]
         starts = range(0, len(values), chunk_size)
         pending, bad = _bad_chunks(out, manifest, len(starts))
         for b in bad:  # said now, not after the run: the user learns at once that results were damaged
