@@ -550,7 +550,7 @@ def test_the_search_reaches_the_reference_campaigns_cheaper_answers(seed, refere
     assert res.verify().ok
 
 
-def test_late_detection_is_infeasible_with_the_most_separating_manoeuvre_the_vehicles_fly():
+def test_late_detection_is_infeasible_with_the_continuations_manoeuvre_flown_by_the_vehicles():
     """Two paper vehicles head-on 2000 m apart for a d_min of 1852 m: no start's NLP converges. The status
     says infeasible, and the manoeuvre is the continuation's (the distances scaled down until one
     converges), flown by the vehicles' dynamics: verify() flies what the plan says, below d_min (it was
