@@ -26,7 +26,7 @@ from .analytic.cpa import below_separation, closest_approach_arrays, pairwise_cl
 from .angles import FULL_CIRCLE, arcs_complement, arcs_contain, arcs_intersection, wrap_pi, wrap_pm180_deg
 from .encounter import Encounter
 from .errors import InvalidInputError, InvalidTypeError
-from .dynamic_problem import DynamicModel, needs_dynamics
+from .dynamic_problem import ChoiceStart, DynamicModel, needs_dynamics
 from .dynamics import PASSIVE_FLOOR
 from .backends import BackendResult
 from .formulation import Parameters, SolveSetup, Structure, nlp_for, objective_scale, warm_choice
@@ -492,11 +492,11 @@ def _recovery_resolution(problem: Problem, recovered: Recovery, stats: SolverSta
     motion = answer.motion
     motion["closest"] = recovered.model.closest(answer.setup, motion)
     distance, _ = motion["closest"]
-    row = int(np.argmin(distance / (recovered.model.rows["d"] / recovered.share)))
-    required = problem.pair_objects[row].d_min
+    required = np.array([pair.d_min for pair in problem.pair_objects])
+    row = int(np.argmin(distance / required))
     reason = (f"no manoeuvre found within the vehicles' dynamics and limits keeps the required distances (no "
               f"start or continuation converged): the one found keeping the most keeps {recovered.share:.4g} of "
-              f"them, {distance[row]:.6g} m (required {required:.6g} m) for {problem.row_names[row]}")
+              f"them, {distance[row]:.6g} m (required {required[row]:.6g} m) for {problem.row_names[row]}")
     return dynamic_resolution(problem, motion, answer.objective, stats, tried, status=Status.INFEASIBLE,
                               reason=reason)
 
@@ -723,8 +723,7 @@ class _DynamicSearch(_Search):
         self.attempt(label, motion["theta"], motion["v_e"], dict(enumerate(answer.sides)), True, setup.laws,
                      setup.key[-1], previous={"values": values})
         for start in [] if self.answers else self.model.neighbours(setup, motion, answer.sides):
-            self.attempt(f"{label}, {start.label}", start.theta, start.speed, dict(enumerate(start.sides)), True,
-                         start.laws, setup.key[-1], previous={"values": start.values})
+            self.attempt_choice(start, f"{label}, {start.label}", setup.key[-1])
 
     def absorb(self, search: _Search) -> None:
         """Count another search's solves as this one's."""
@@ -769,9 +768,14 @@ class _DynamicSearch(_Search):
         best = self.best()
         motion, sides, setup = best.motion, best.sides, best.setup
         suffix = "" if round_ == 1 else f" (round {round_})"
-        for start in self.model.neighbours(setup, motion, sides):  # (distinct: a choice has local optima)
-            self.attempt(start.label + suffix, start.theta, start.speed, dict(enumerate(start.sides)),
-                         True, start.laws, setup.key[-1], previous={"values": start.values})
+        for start in self.model.neighbours(setup, motion, sides):
+            self.attempt_choice(start, start.label + suffix, setup.key[-1])
+
+    def attempt_choice(self, start: ChoiceStart, label: str, exit_lag: float) -> None:
+        """Solve a discrete choice from its start (:class:`.ChoiceStart`: another answer's solution made to
+        fit); distinct, since a choice has local optima."""
+        self.attempt(label, start.theta, start.speed, dict(enumerate(start.sides)), True, start.laws, exit_lag,
+                     previous={"values": start.values})
 
     def restart_round(self, suffix: str) -> None:
         """The best answer solved again with the windows reset to its transients, then that one's answer

@@ -50,7 +50,8 @@ from deconflict_opt.dynamic_problem import DynamicModel
 from deconflict_opt.dynamics import PASSIVE_FLOOR
 from deconflict_opt.optimiser import Problem, dynamic_resolution
 from deconflict_opt.resolution import SolverStats
-from validation.dynamic_reference import METHODS, OBJECTIVE_RTOL, Answer, answer, case_encounter, variant
+from validation.dynamic_reference import (METHODS, Answer, answer, case_encounter, no_dearer,
+                                         objective_ratio, variant)
 
 RANDOM_STARTS = 1
 """Default number of random starts per combination (``K``)."""
@@ -220,14 +221,17 @@ class Case:
     reference: Reference
 
     @property
+    def best_objective(self) -> float | None:
+        """The reference's objective (None when no point counted)."""
+        return None if self.reference.best is None else self.reference.best.objective
+
+    @property
     def ratio(self) -> float:
-        best = self.reference.best
-        return self.solved.objective / best.objective if best is not None and self.solved.accepted else math.nan
+        return objective_ratio(self.solved, self.best_objective)
 
     @property
     def passed(self) -> bool:
-        best = self.reference.best
-        return self.solved.accepted and (best is None or self.solved.objective <= best.objective * (1 + OBJECTIVE_RTOL))
+        return no_dearer(self.solved, self.best_objective)
 
 
 def run(seed: int, count: int = RANDOM_STARTS) -> list[Case]:
@@ -255,7 +259,7 @@ def row(case: Case) -> list:
 
 def summary(cases: list[Case]) -> str:
     """Pass counts per method and the worst ratios."""
-    lines = [f"Exhaustive reference (every combination x {1}+K SLSQP starts): {len({c.seed for c in cases})} encounters"]
+    lines = [f"Exhaustive reference (every combination x 1+K SLSQP starts): {len({c.seed for c in cases})} encounters"]
     for method in METHODS:
         mine = [c for c in cases if c.method == method]
         if not mine:
@@ -263,11 +267,15 @@ def summary(cases: list[Case]) -> str:
         worst = max(mine, key=lambda c: -math.inf if math.isnan(c.ratio) else c.ratio)
         lines.append(f"  {method}: {sum(c.passed for c in mine)}/{len(mine)} passed; largest ratio "
                      f"{worst.ratio:.9g} (seed {worst.seed})")
-        lines += [f"    FAILED seed {c.seed} ({c.n} {c.vehicle}, {c.variant}): {c.solved.objective:.9g} vs "
-                  f"{c.reference.best.objective if c.reference.best else math.nan:.9g} "
-                  f"({c.reference.best.choice.label(['U' + str(i) for i in range(c.n)]) if c.reference.best else ''})"
-                  for c in mine if not c.passed]
+        lines += [_failure(c) for c in mine if not c.passed]
     return "\n".join(lines) + "\n"
+
+
+def _failure(case: Case) -> str:
+    """A failed case in one line: solve's objective against the reference's, and its combination."""
+    best = case.reference.best
+    versus = f"{best.objective:.9g} ({best.choice.label([f'U{i}' for i in range(case.n)])})" if best else "none"
+    return f"    FAILED seed {case.seed} ({case.n} {case.vehicle}, {case.variant}): {case.solved.objective:.9g} vs {versus}"
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -117,16 +117,24 @@ class Case:
     @property
     def ratio(self) -> float:
         """Solve's objective over the reference's (nan without both)."""
-        if self.reference is None or not self.solved.accepted:
-            return math.nan
-        return self.solved.objective / self.reference.objective
+        return objective_ratio(self.solved, None if self.reference is None else self.reference.objective)
 
     @property
     def passed(self) -> bool:
         """Solve's answer verified and no dearer than the reference's, to ``OBJECTIVE_RTOL``."""
-        if not self.solved.accepted:
-            return False
-        return self.reference is None or self.solved.objective <= self.reference.objective * (1 + OBJECTIVE_RTOL)
+        return no_dearer(self.solved, None if self.reference is None else self.reference.objective)
+
+
+def objective_ratio(solved: Answer, reference: float | None) -> float:
+    """Solve's objective over a reference objective (nan without a reference or an accepted answer)."""
+    if reference is None or not solved.accepted:
+        return math.nan
+    return solved.objective / reference
+
+
+def no_dearer(solved: Answer, reference: float | None) -> bool:
+    """Solve's answer accepted and no dearer than a reference objective (if any), to ``OBJECTIVE_RTOL``."""
+    return solved.accepted and (reference is None or solved.objective <= reference * (1 + OBJECTIVE_RTOL))
 
 
 def variant(seed: int) -> str:
