@@ -245,6 +245,21 @@ class DynamicModel:
                                            sides, laws))
         return out
 
+    def random_start(self, start: ChoiceStart, rng: np.random.Generator, max_turn: float) -> ChoiceStart:
+        """Another start of ``start``'s discrete choice: each turning UAV's course change uniform in its
+        course interval's part within ``max_turn`` (rad) of no turn (its nearest point when none is), each
+        UAV that may change speed at a speed uniform in its range, moved into its law's."""
+        theta, speed, problem = start.theta.copy(), start.speed.copy(), self.problem
+        for i in range(self.n):
+            interval = self.interval_of(i, theta[i])
+            if interval is not None:
+                lo, hi = max(interval[0], -max_turn), min(interval[1], max_turn)
+                theta[i] = rng.uniform(lo, hi) if lo < hi else theta[i]
+            if problem.structure.speed[i]:
+                speed[i] = rng.uniform(problem.speed_lo[i], max(problem.speed_hi[i], problem.speed0[i]))
+                speed = self.fitted_speed(i, start.laws[i], speed)
+        return ChoiceStart(start.label, theta, speed, start.sides, start.laws)
+
     def interval_of(self, i: int, theta: float) -> tuple[float, float] | None:
         """The course interval (:meth:`course_intervals`) a start's θ chooses (None for a UAV that holds)."""
         if not self.problem.structure.turn[i]:

@@ -61,6 +61,17 @@ most: a budget that bounds a solve's time (the neighbour rounds of three UAVs ca
 RECOVERY_STEPS = 6
 """Bisection steps on the share of the required distances in the dynamic recovery (:meth:`_DynamicSearch.continuation`):
 the largest share a manoeuvre found keeps, to 2^-6 (each step solves about a dozen NLPs)."""
+SCREEN_RANDOM_STARTS = 1
+"""Random starts of every discrete choice in the screen (:meth:`_DynamicSearch.screen`), beside its nearest."""
+SCREEN_MAX_TURN = math.radians(60.0)
+"""The screen's random starts turn by at most this (rad)."""
+SCREEN_SEED = 0x5C4EE4
+"""Seed of the screen's random starts (a solve is repeatable)."""
+MAX_SCREEN_CHOICES = 64
+"""Discrete choices up to which the screen solves every one; beyond, those of the best answer's passing
+sides and of the sides one row away from them."""
+POLISHED_CHOICES = 3
+"""The screen's cheapest choices (below the best answer before it) solved again by the chosen method."""
 NEIGHBOUR_ROUNDS = 4
 """Rounds of the search over the discrete choices next to the best answer's (:meth:`_DynamicSearch.neighbour_round`):
 another round follows one that found a cheaper optimum, from that one."""
@@ -584,7 +595,7 @@ class _Search:
             self.attempt("recovery", wrap_pi(k - problem.course0), sp, {}, True)
 
     def attempt(self, label, theta, speed, forced, distinct, laws=None, exit_lag=1.0, from_warm=False,
-                previous=None) -> None:
+                previous=None, backend=None) -> None:
         """Solve one discrete choice from one start.
 
         Each pair passes on the side its start is beyond, except pairs whose side the start was
@@ -594,6 +605,7 @@ class _Search:
         solution instead of the start; ``previous`` (warm data: key, x, p, and the multipliers
         lam_g and lam_x if any) from its own, with its multipliers when the NLP is the same, or
         (``values``: another choice's solution by variable, :attr:`.ChoiceStart.values`) from that.
+        ``backend`` (default the method's) solves it.
         """
         problem = self.problem
         if len(self.tried) >= self.limit:
@@ -611,8 +623,11 @@ class _Search:
         source = previous if previous is not None and "lam_g" in previous else self.warm  # (a restart's own)
         mult = source if source.get("key") == (sides, setup.key) else {}
         built = setup.nlp.lazy_build_time
-        res = self.backend(setup.nlp, setup.x0, setup.p, setup.lbx, setup.ubx, 0.0, mult.get("lam_g"),
-                           mult.get("lam_x"), hessian0=mult.get("hessian"))
+        if backend is not None:
+            res = backend(setup.nlp, setup.x0, setup.p, setup.lbx, setup.ubx, 0.0)
+        else:
+            res = self.backend(setup.nlp, setup.x0, setup.p, setup.lbx, setup.ubx, 0.0, mult.get("lam_g"),
+                               mult.get("lam_x"), hessian0=mult.get("hessian"))
         self.iterations += res.iterations
         self.solve_time += res.solve_time  # (the back-ends time their solve, not a first-use build)
         self.build_time += setup.nlp.lazy_build_time - built
@@ -686,8 +701,38 @@ class _DynamicSearch(_Search):
             for round_ in range(1, NEIGHBOUR_ROUNDS + 1):
                 if not self.cheaper(self.neighbour_round, round_) and not self.restart_rounds():
                     break
+            self.screen()
             best = self.best()
         return best
+
+    def screen(self) -> None:
+        """Every discrete choice (:meth:`.DynamicModel.every_choice`; at most :data:`MAX_SCREEN_CHOICES`)
+        solved by SLSQP (:mod:`.backends.slsqp`) from its nearest start (the answer's speeds made to fit it)
+        and from :data:`SCREEN_RANDOM_STARTS` random ones (:meth:`.DynamicModel.random_start`):
+        a choice's NLP is not convex, and the refinements reach only the choices near the best answer's.
+        The cheapest screened choices below the best answer are then solved by the chosen method from
+        the screen's points (:data:`POLISHED_CHOICES`)."""
+        from .backends import slsqp
+
+        best, rng = self.best(), np.random.default_rng(SCREEN_SEED)
+        choices = self.model.every_choice(best.motion)
+        if len(choices) > MAX_SCREEN_CHOICES:
+            choices = [c for c in choices if sum(a != b for a, b in zip(c.sides, best.sides)) <= 1]
+        self.limit, first = math.inf, len(self.answers)
+        for choice in choices:
+            label = f"screen: sides {choice.sides}, laws {choice.laws}"
+            starts = [(choice, "nearest", 1.0)] + [(self.model.random_start(choice, rng, SCREEN_MAX_TURN),
+                                                    f"random {k + 1}", float(rng.uniform(0.5, 2.0)))
+                                                   for k in range(SCREEN_RANDOM_STARTS)]
+            for start, kind, lag in starts:
+                self.attempt(f"{label}, {kind}", start.theta, start.speed, dict(enumerate(start.sides)), True,
+                             start.laws, lag, backend=slsqp.solve)
+        screened = [a for a in self.answers[first:] if a.objective < best.objective * (1.0 - RESTART_GAIN)]
+        for answer in _cheapest_by_choice(screened)[:POLISHED_CHOICES]:
+            a_setup = answer.setup
+            self.attempt(f"choice {answer.sides}, polished from the screen", answer.motion["theta"], answer.motion["v_e"],
+                         dict(enumerate(answer.sides)), True, a_setup.laws, a_setup.key[-1],
+                         previous={"key": (answer.sides, a_setup.key), "x": answer.motion["x"], "p": a_setup.p})
 
     def continuation(self, starts) -> Answer | None:
         """When no start gave a separated manoeuvre: the required distances scaled by a share, bisected
@@ -802,10 +847,7 @@ class _DynamicSearch(_Search):
     def cheapest_choices(self, count: int) -> list:
         """The best answer of each of the ``count`` cheapest discrete choices (passing sides, speed laws,
         course windows and turn directions)."""
-        best = {}
-        for answer in sorted(self.answers, key=lambda a: a.objective):
-            best.setdefault(answer.choice, answer)
-        return list(best.values())[:count]
+        return _cheapest_by_choice(self.answers)[:count]
 
     def rescue(self, starts) -> None:
         """The recovery search of the instantaneous model from the starts (max-min separation), and the
@@ -826,6 +868,14 @@ class _DynamicSearch(_Search):
             near = np.isfinite(bound) & (np.abs(x - bound) <= STOP_TOL * np.maximum(1.0, np.abs(bound)))
             x = np.where(near, bound, x)
         return self.model.motion(setup, x)
+
+
+def _cheapest_by_choice(answers: list[Answer]) -> list[Answer]:
+    """The cheapest answer of each discrete choice, cheapest first."""
+    best: dict = {}
+    for answer in sorted(answers, key=lambda a: a.objective):
+        best.setdefault(answer.choice, answer)
+    return list(best.values())
 
 
 def _recovery(problem: Problem, nlp, boxes) -> tuple[np.ndarray, np.ndarray, str]:
