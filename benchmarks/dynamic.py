@@ -69,10 +69,10 @@ def _slsqp(setup):
     from scipy.optimize import minimize
 
     nlp = setup.nlp
-    x, p = nlp._x, nlp._p
+    e = nlp.expressions
     # the same compiled expressions, evaluated through the same buffers as the SQP's
-    f, grad, g, jac = (Buffered(ca.Function(name, [x, p], [e])) for name, e in
-                       (("f", nlp._f), ("grad", ca.gradient(nlp._f, x)), ("g", nlp._g), ("jac_g", ca.jacobian(nlp._g, x))))
+    f, grad, g, jac = (Buffered(ca.Function(name, [e.x, e.p], [out])) for name, out in
+                       (("f", e.f), ("grad", ca.gradient(e.f, e.x)), ("g", e.g), ("jac_g", ca.jacobian(e.g, e.x))))
     bounds = [(lo if np.isfinite(lo) else None, hi if np.isfinite(hi) else None) for lo, hi in zip(setup.lbx, setup.ubx)]
     cons = {"type": "ineq", "fun": lambda x: -g(x, setup.p)[0].ravel(), "jac": lambda x: -jac(x, setup.p)[0]}
     return minimize(lambda x: float(f(x, setup.p)[0][0, 0]), setup.x0, jac=lambda x: grad(x, setup.p)[0].ravel(),

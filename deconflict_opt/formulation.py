@@ -118,6 +118,21 @@ def warm_choice(previous: dict | None, structure) -> tuple | None:
     return previous["key"][1]
 
 
+@dataclass(frozen=True)
+class Expressions:
+    """An NLP ``min f(x, p) s.t. g(x, p) <= 0`` as CasADi SX expressions: the objective as the solvers see
+    it (over its scale, with any regularisation) and the constraints."""
+
+    x: ca.SX
+    p: ca.SX
+    f: ca.SX
+    g: ca.SX
+
+    def nlpsol_problem(self) -> dict[str, ca.SX]:
+        """The problem as ``casadi.nlpsol`` takes it."""
+        return {"x": self.x, "p": self.p, "f": self.f, "g": self.g}
+
+
 class Buffered:
     """A compiled CasADi function evaluated in preallocated numpy arrays through its ``FunctionBuffer``.
 
@@ -250,7 +265,7 @@ class CompiledNLP:
                      "constraints": ca.Function("g", [x, p], [g]),
                      "values": ca.Function("values", [x, p], [seen, g]),  # what the SQP's merit needs, in one call
                      **functions})
-        self._symbols = (x, p, seen, g)
+        self.expressions = Expressions(x, p, seen, g)
 
     def _adopt(self, functions: dict[str, ca.Function]) -> None:
         """Take the Functions built with the NLP (or loaded): subclasses take theirs too."""
@@ -261,19 +276,13 @@ class CompiledNLP:
         self.values = Buffered(functions["values"])
 
     @cached_property
-    def _symbols(self) -> tuple:
-        """``(x, p, f, g)`` as SX, f and g as the solvers see them, which the lazy builds differentiate.
-        A loaded NLP has its values Function only: called on fresh symbols it gives the same expressions
-        (in C++, milliseconds; their derivatives are identical to those of the Python build)."""
+    def expressions(self) -> Expressions:
+        """The NLP's expressions as the solvers see them, which the lazy builds differentiate. A loaded
+        NLP has its values Function only: called on fresh symbols it gives the same expressions (in C++,
+        milliseconds; their derivatives are identical to those of the Python build)."""
         values = self.values.function
         x, p = ca.SX.sym("x", values.size_in(0)), ca.SX.sym("p", values.size_in(1))
-        return (x, p, *values(x, p))
-
-    # (by name too: the benchmarks differentiate them)
-    _x = property(lambda self: self._symbols[0])
-    _p = property(lambda self: self._symbols[1])
-    _f = property(lambda self: self._symbols[2])
-    _g = property(lambda self: self._symbols[3])
+        return Expressions(x, p, *values(x, p))
 
     def _artefact(self, name: str, build) -> ca.Function:
         """The Function ``name`` from the cache entry, else ``build()`` (and stored)."""
@@ -297,8 +306,9 @@ class CompiledNLP:
     @_built_lazily(buffered=True, stored=True)
     def derivatives(self) -> ca.Function:
         """``(x, p, λ) -> (f, ∇f, g, ∂g/∂x, ∇²L)`` for the SQP method (exact Hessian of the Lagrangian)."""
-        lam = ca.SX.sym("lam", self._g.numel())
-        hess, _ = ca.hessian(self._f + ca.dot(lam, self._g), self._x)
+        e = self.expressions
+        lam = ca.SX.sym("lam", e.g.numel())
+        hess, _ = ca.hessian(e.f + ca.dot(lam, e.g), e.x)
         return self._derivative_function("derivatives", [lam], [hess])
 
     @_built_lazily(buffered=True, stored=True)
@@ -307,9 +317,10 @@ class CompiledNLP:
         return self._derivative_function("first_order", [], [])
 
     def _derivative_function(self, name: str, inputs: list, outputs: list) -> ca.Function:
-        first = [self._f, ca.gradient(self._f, self._x), self._g, ca.jacobian(self._g, self._x)]
+        e = self.expressions
+        first = [e.f, ca.gradient(e.f, e.x), e.g, ca.jacobian(e.g, e.x)]
         # common subexpressions eliminated: a few seconds once per structure, 25-50% off every evaluation
-        return ca.Function(name, [self._x, self._p, *inputs], first + outputs, {"cse": True})
+        return ca.Function(name, [e.x, e.p, *inputs], first + outputs, {"cse": True})
 
     def ipopt(self, warm: bool, monotone: bool = False) -> ca.Function:
         """IPOPT solver: cold, warm-started from previous multipliers, or cold with a small fixed
@@ -337,14 +348,14 @@ class CompiledNLP:
             opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
                          "ipopt.warm_start_mult_bound_push": 1e-6, "ipopt.mu_init": 1e-6})
         return ca.nlpsol("ipopt_warm" if warm else "ipopt_monotone" if extra else "ipopt", "ipopt",
-                         {"x": self._x, "p": self._p, "f": self._f, "g": self._g}, opts)
+                         self.expressions.nlpsol_problem(), opts)
 
     @_built_lazily(buffered=True)
     def sqpmethod(self) -> ca.Function:
         """CasADi's SQP with the active-set QP solver qrqp (quiet, tight tolerances), buffered: its inputs
         ``x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0`` all given, in that order."""
         quiet = {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False}
-        return ca.nlpsol("sqpmethod", "sqpmethod", {"x": self._x, "p": self._p, "f": self._f, "g": self._g},
+        return ca.nlpsol("sqpmethod", "sqpmethod", self.expressions.nlpsol_problem(),
                          {"print_time": False, "qpsol": "qrqp", "qpsol_options": quiet, "print_iteration": False,
                           "print_header": False, "print_status": False, "tol_pr": 1e-12, "tol_du": 1e-12,
                           "max_iter": 30, "error_on_fail": False})

@@ -71,7 +71,7 @@ def cache(tmp_path, monkeypatch):
 def _built(structure, kind=InstantaneousNLP) -> tuple[CompiledNLP, bool]:
     """A structure's NLP through the cache, and whether it was built (not loaded)."""
     nlp = kind.cached(structure)
-    return nlp, "_symbols" in nlp.__dict__  # (set by a build; a loaded NLP recovers it when needed)
+    return nlp, "expressions" in nlp.__dict__  # (set by a build; a loaded NLP recovers it when needed)
 
 
 def _entry(structure) -> nlp_cache.Entry:

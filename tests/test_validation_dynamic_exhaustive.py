@@ -16,9 +16,9 @@ from validation.dynamic_reference import case_encounter
 
 SEEDS = (14, 20)
 """Two 'paper' UAVs, the first turn-only and the last non-cooperative (few combinations: quick)."""
-MISSED = {36: 0.0158928699963, 58: 0.00747028125606}
-"""Encounters whose exhaustive reference (verified) is far cheaper than solve's answer, both methods (×1.41,
-×1.57): the search's known gap over the discrete choices (issue 16), strict: mend the search, then the mark."""
+CHEAPER_TWO_CHANGES_AWAY = {36: 0.0158928699963, 58: 0.00747028125606}
+"""Encounters whose exhaustive reference (verified) the refinements missed by ×1.41 and ×1.57, both methods: its
+combination is two changes from their best answer's, or another local optimum of it (the screen reaches it)."""
 
 
 def model_of(seed: int) -> DynamicModel:
@@ -59,9 +59,8 @@ def test_solve_is_no_dearer_than_the_exhaustive_reference(seed):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the neighbour search misses a cheaper combination (issue 16)")
-@pytest.mark.parametrize("seed", sorted(MISSED))
+@pytest.mark.parametrize("seed", sorted(CHEAPER_TWO_CHANGES_AWAY))
 def test_solve_reaches_the_cheaper_combination_the_reference_found(seed):
     cases = ex.run(seed, count=1)
-    assert cases[0].reference.best.objective == pytest.approx(MISSED[seed], rel=1e-6)
+    assert cases[0].reference.best.objective == pytest.approx(CHEAPER_TWO_CHANGES_AWAY[seed], rel=1e-6)
     assert all(case.passed for case in cases), [(c.method, c.solved.objective) for c in cases]

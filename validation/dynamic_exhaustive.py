@@ -1,4 +1,4 @@
-"""An exhaustive reference for the dynamic optimiser: every discrete choice, several starts each, by SLSQP.
+"""An exhaustive reference for the dynamic optimiser: every discrete choice, several starts each, by SLSQP and IPOPT.
 
 ``solve(encounter, method=...)`` claims ``optimal`` over the discrete choices of the dynamic model. This
 campaign takes **every combination** of
@@ -10,14 +10,16 @@ campaign takes **every combination** of
   or a ramp down, and a ramp up when its range allows; holding is the case ``V_e = V0`` of each),
 
 builds that combination's NLP of the library's dynamic model (:meth:`.DynamicModel.setup`: the same
-model, not the same search) and solves it with scipy's SLSQP (exact first derivatives of the model, its own
-quasi-Newton Hessian and QP) — a path that shares neither starts, search nor back-end with ``solve`` —
-from ``1 + K`` starts: the interval's point nearest no turn and the law's speed nearest the programme's,
-then ``K`` random ones (course change uniform in the interval's part within :data:`MAX_START_TURN_DEG`,
-speed uniform in the law's range, exit guess × uniform [0.5, 2]; a seeded generator of this campaign's
-own). SLSQP meets its constraints only to its own tolerance, so it is given them tightened by
-:data:`CONSTRAINT_MARGIN` (in the NLP's scaled units): its points are strictly feasible and the price of
-the margin is far below :data:`OBJECTIVE_RTOL`. A point counts when every constraint of the model holds
+model, not the same search) and solves it by two paths of this module's own, each from ``1 + K`` starts:
+scipy's SLSQP (exact first derivatives of the model, its own quasi-Newton Hessian and QP) and IPOPT with a
+limited-memory Hessian, built here on the NLP's expressions (``solve``'s IPOPT uses the exact Hessian
+and other options; its screen runs SLSQP from other starts, its own nearest point and random ones of
+another generator). The starts: the interval's point nearest no turn and the law's speed nearest the
+programme's, then ``K`` random ones (course change uniform in the interval's part within
+:data:`MAX_START_TURN_DEG`, speed uniform in the law's range, exit guess × uniform [0.5, 2]; a seeded
+generator of this campaign's own). Both meet their constraints only to their tolerances, so they are
+given them tightened by :data:`CONSTRAINT_MARGIN` (in the NLP's scaled units): their points are strictly
+feasible and the price of the margin is far below :data:`OBJECTIVE_RTOL`. A point counts when every constraint of the model holds
 at it (re-evaluated) **and** its Resolution passes ``verify()`` (a fine simulation of the flight that shares
 no code with the NLP; flown only when it would be the cheapest so far). The reference is the cheapest
 counted point over all combinations.
@@ -42,6 +44,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 from scipy.optimize import minimize
 
@@ -60,6 +63,9 @@ MAX_START_TURN_DEG = 60.0
 CONSTRAINT_MARGIN = 1e-8
 """SLSQP is given ``g <= -CONSTRAINT_MARGIN`` (scaled units: separation rows in d², times over the time scale)."""
 SLSQP_OPTIONS = {"ftol": 1e-12, "maxiter": 400}
+IPOPT_OPTIONS = {"ipopt.hessian_approximation": "limited-memory", "ipopt.tol": 1e-10, "ipopt.constr_viol_tol": 1e-10,
+                 "ipopt.max_iter": 500, "ipopt.bound_relax_factor": 0.0, "ipopt.print_level": 0, "print_time": False,
+                 "ipopt.sb": "yes"}
 REFERENCE_SEED = 0xE4A5
 """Mixed with the encounter's seed for the random starts."""
 SUMMARY = Path(__file__).parent / "results" / "dynamic_exhaustive.txt"
@@ -164,6 +170,16 @@ def slsqp(setup):
     return np.clip(result.x, setup.lbx, setup.ubx)
 
 
+def ipopt(setup, solvers: dict):
+    """IPOPT (a limited-memory Hessian: first derivatives, as SLSQP) on a setup's NLP, built here on the NLP's
+    expressions (one solver per NLP, kept in ``solvers``), constraints tightened as SLSQP's; the point."""
+    nlp = setup.nlp
+    if nlp not in solvers:
+        solvers[nlp] = ca.nlpsol("reference", "ipopt", nlp.expressions.nlpsol_problem(), IPOPT_OPTIONS)
+    out = solvers[nlp](x0=setup.x0, p=setup.p, lbx=setup.lbx, ubx=setup.ubx, lbg=-np.inf, ubg=-CONSTRAINT_MARGIN)
+    return np.clip(np.array(out["x"]).ravel(), setup.lbx, setup.ubx)
+
+
 def feasible(model: DynamicModel, setup, x) -> dict | None:
     """The model's reading of x when every constraint of the model holds there (re-evaluated), else None."""
     ok, motion = model.motion(setup, x)
@@ -190,21 +206,24 @@ def reference(enc: Encounter, seed: int, count: int = RANDOM_STARTS) -> Referenc
     model = DynamicModel(problem, Weights())
     rng = np.random.default_rng([REFERENCE_SEED, seed])
     every = choices(model)
-    best, solves, points = None, 0, 0
+    best, solves, points, solvers = None, 0, 0, {}
+    paths = {"slsqp": slsqp, "ipopt": lambda setup: ipopt(setup, solvers)}
     for choice in every:
         for k in range(1 + count):
             theta, speed = start_motion(model, choice, rng if k else None)
             lag = 1.0 if k == 0 else float(rng.uniform(0.5, 2.0))
             setup = model.setup(theta, speed, choice.sides, choice.laws, lag)
-            solves += 1
-            x = slsqp(setup)
-            motion = feasible(model, setup, x)
-            if motion is None:
-                continue
-            points += 1
-            if best is None or float(setup.nlp.objective(x, setup.p)) < best.objective:
-                point = verified(model, problem, setup, motion, choice, "nearest" if k == 0 else f"random {k}")
-                best = point if point is not None else best
+            for path, solver in paths.items():
+                solves += 1
+                x = solver(setup)
+                motion = feasible(model, setup, x)
+                if motion is None:
+                    continue
+                points += 1
+                if best is None or float(setup.nlp.objective(x, setup.p)) < best.objective:
+                    start = f"{'nearest' if k == 0 else f'random {k}'} by {path}"
+                    point = verified(model, problem, setup, motion, choice, start)
+                    best = point if point is not None else best
     return Reference(best, len(every), solves, points, time.perf_counter() - t)
 
 
@@ -259,7 +278,7 @@ def row(case: Case) -> list:
 
 def summary(cases: list[Case]) -> str:
     """Pass counts per method and the worst ratios."""
-    lines = [f"Exhaustive reference (every combination x 1+K SLSQP starts): {len({c.seed for c in cases})} encounters"]
+    lines = [f"Exhaustive reference (every combination x 1+K starts x SLSQP and IPOPT): {len({c.seed for c in cases})} encounters"]
     for method in METHODS:
         mine = [c for c in cases if c.method == method]
         if not mine:
