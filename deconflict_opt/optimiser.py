@@ -719,8 +719,10 @@ class _DynamicSearch(_Search):
         if len(choices) > MAX_SCREEN_CHOICES:
             choices = [c for c in choices if sum(a != b for a, b in zip(c.sides, best.sides)) <= 1]
         self.limit, first = math.inf, len(self.answers)
+        names, turns = self.problem.names, self.problem.structure.turn
         for choice in choices:
-            label = f"screen: sides {choice.sides}, laws {choice.laws}"
+            directions = [f"{name} {'left' if t < 0.0 else 'right'}" for name, t, may in zip(names, choice.theta, turns) if may]
+            label = f"screen: sides {choice.sides}, {', '.join(directions) or 'no turns'}, laws {choice.laws}"
             starts = [(choice, "nearest", 1.0)] + [(self.model.random_start(choice, rng, SCREEN_MAX_TURN),
                                                     f"random {k + 1}", float(rng.uniform(0.5, 2.0)))
                                                    for k in range(SCREEN_RANDOM_STARTS)]

@@ -506,6 +506,26 @@ def test_every_choice_is_the_product_of_the_discrete_choices():
     assert len(choices) == len(starts) == 2 * 2 * 2 * 2 * 2  # 2 intervals and 2 laws per UAV, 2 sides
 
 
+def test_the_screen_solves_every_discrete_choice_and_lists_each():
+    """Two multirotors that may turn and brake: 2 sides x (left, right)^2 x (active, passive)^2 = 32 choices,
+    each screened from two starts and listed in the alternatives with what it gave."""
+    import itertools
+
+    m = dc.Vehicle.load("multirotor")
+    enc = dc.Encounter((dc.UAV("U0", -603.203, -160.028, 74.7655, 10.7991, m),
+                        dc.UAV("U1", -422.118, -370.606, 48.9311, 9.8233, m)), d_min=20.0)
+    res = dc.solve(enc, method="sqp", qp_solver="daqp")
+    screened = [a for a in res.alternatives if a.label.startswith("screen: ")]
+    expected = {f"screen: sides ({side},), U0 {d0}, U1 {d1}, laws ('{l0}', '{l1}')"
+                for side, d0, d1, l0, l1 in itertools.product((1, 2), ("left", "right"), ("left", "right"),
+                                                              ("active", "passive"), ("active", "passive"))}
+    assert {a.label.rsplit(", ", 1)[0] for a in screened} == expected
+    assert len(screened) == 2 * len(expected)
+    assert res.status is dc.Status.OPTIMAL and res.verify().ok
+    cheapest = min(a.objective for a in screened if a.status is dc.Status.OPTIMAL)
+    assert res.objective <= cheapest * (1 + 1e-6)  # (the answer is no dearer than any screened choice)
+
+
 @pytest.mark.parametrize("method", ["ipopt", "sqp"])
 def test_braking_is_tried_where_no_start_brakes(method):
     """validation.dynamic.encounter(10), rounded: every analytic start only turns (0.00389488); braking

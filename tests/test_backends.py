@@ -1,0 +1,80 @@
+"""The NLP back-ends on standard problems with known optima (Hock & Schittkowski, *Test Examples for
+Nonlinear Programming Codes*, 1981), independent of deconfliction."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from deconflict_opt.backends import ipopt, slsqp, sqp
+from deconflict_opt.formulation import CompiledNLP
+from deconflict_opt.status import Status
+
+
+class PlainNLP(CompiledNLP):
+    """``min f(x) s.t. g(x) <= 0`` with the one parameter the back-ends expect: the objective's scale."""
+
+    def __init__(self, f, g, x) -> None:
+        p = ca.SX.sym("p", 1)
+        self._compile(x, p, f, p[0], g)
+
+
+@dataclass(frozen=True)
+class Known:
+    """A test problem, its start, bounds and its optimum."""
+
+    name: str
+    nlp: PlainNLP
+    x0: tuple[float, ...]
+    lbx: tuple[float, ...]
+    ubx: tuple[float, ...]
+    x_star: tuple[float, ...]
+    f_star: float
+
+
+def _hs21() -> Known:
+    x = ca.SX.sym("x", 2)
+    return Known("HS21", PlainNLP(0.01 * x[0] ** 2 + x[1] ** 2 - 100.0, 10.0 - 10.0 * x[0] + x[1], x),
+                 (-1.0, -1.0), (2.0, -50.0), (50.0, 50.0), (2.0, 0.0), -99.96)
+
+
+def _hs35() -> Known:
+    x = ca.SX.sym("x", 3)
+    f = 9 - 8 * x[0] - 6 * x[1] - 4 * x[2] + 2 * x[0] ** 2 + 2 * x[1] ** 2 + x[2] ** 2 + 2 * x[0] * x[1] + 2 * x[0] * x[2]
+    return Known("HS35", PlainNLP(f, x[0] + x[1] + 2 * x[2] - 3, x), (0.5, 0.5, 0.5), (0, 0, 0), (np.inf,) * 3,
+                 (4 / 3, 7 / 9, 4 / 9), 1 / 9)
+
+
+def _hs43() -> Known:  # (Rosen-Suzuki)
+    x = ca.SX.sym("x", 4)
+    f = x[0] ** 2 + x[1] ** 2 + 2 * x[2] ** 2 + x[3] ** 2 - 5 * x[0] - 5 * x[1] - 21 * x[2] + 7 * x[3]
+    g = ca.vertcat(x[0] ** 2 + x[1] ** 2 + x[2] ** 2 + x[3] ** 2 + x[0] - x[1] + x[2] - x[3] - 8,
+                   x[0] ** 2 + 2 * x[1] ** 2 + x[2] ** 2 + 2 * x[3] ** 2 - x[0] - x[3] - 10,
+                   2 * x[0] ** 2 + x[1] ** 2 + x[2] ** 2 + 2 * x[0] - x[1] - x[3] - 5)
+    return Known("HS43", PlainNLP(f, g, x), (0, 0, 0, 0), (-np.inf,) * 4, (np.inf,) * 4, (0, 1, 2, -1), -44.0)
+
+
+PROBLEMS = [_hs21(), _hs35(), _hs43()]
+BACKENDS = {"ipopt": ipopt.solve, "sqp": lambda *a: sqp.solve(*a, qp_solver="daqp"), "slsqp": slsqp.solve}
+
+
+@pytest.mark.parametrize("backend", sorted(BACKENDS))
+@pytest.mark.parametrize("known", PROBLEMS, ids=lambda k: k.name)
+def test_backend_reaches_the_known_optimum(known, backend):
+    res = BACKENDS[backend](known.nlp, np.array(known.x0, float), np.array([1.0]), np.array(known.lbx, float),
+                            np.array(known.ubx, float), 0.0)
+    assert res.status is Status.OPTIMAL, res.reason
+    assert res.objective == pytest.approx(known.f_star, rel=1e-6, abs=1e-8)
+    assert res.x == pytest.approx(np.array(known.x_star), abs=1e-4)
+    assert float(np.max(known.nlp.constraints(res.x, [1.0]).full())) <= 1e-8  # feasible: SLSQP keeps a margin inside
+
+
+def test_slsqp_reports_a_failure_as_a_status_not_an_exception():
+    x = ca.SX.sym("x", 1)  # x >= 1 and x <= -1: incompatible constraints
+    nlp = PlainNLP(x[0] ** 2, ca.vertcat(1 - x[0], x[0] + 1), x)
+    res = slsqp.solve(nlp, np.array([0.0]), np.array([1.0]), np.array([-10.0]), np.array([10.0]), 0.0)
+    assert res.status is not Status.OPTIMAL
+    assert res.reason
