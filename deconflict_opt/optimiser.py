@@ -68,8 +68,8 @@ SCREEN_MAX_TURN = math.radians(60.0)
 SCREEN_SEED = 0x5C4EE4
 """Seed of the screen's random starts (a solve is repeatable)."""
 MAX_SCREEN_CHOICES = 64
-"""Discrete choices up to which the screen solves every one; beyond, those of the best answer's passing
-sides and of the sides one row away from them."""
+"""Discrete choices up to which the screen solves every one (two UAVs have at most 32); beyond it there
+is no screen yet (three UAVs that may turn and brake have 512: a bound that excludes most is needed)."""
 POLISHED_CHOICES = 3
 """The screen's cheapest choices (below the best answer before it) solved again by the chosen method."""
 NEIGHBOUR_ROUNDS = 4
@@ -706,7 +706,7 @@ class _DynamicSearch(_Search):
         return best
 
     def screen(self) -> None:
-        """Every discrete choice (:meth:`.DynamicModel.every_choice`; at most :data:`MAX_SCREEN_CHOICES`)
+        """Every discrete choice (:meth:`.DynamicModel.every_choice`, when there are at most :data:`MAX_SCREEN_CHOICES`)
         solved by SLSQP (:mod:`.backends.slsqp`) from its nearest start (the answer's speeds made to fit it)
         and from :data:`SCREEN_RANDOM_STARTS` random ones (:meth:`.DynamicModel.random_start`):
         a choice's NLP is not convex, and the refinements reach only the choices near the best answer's.
@@ -717,7 +717,7 @@ class _DynamicSearch(_Search):
         best, rng = self.best(), np.random.default_rng(SCREEN_SEED)
         choices = self.model.every_choice(best.motion)
         if len(choices) > MAX_SCREEN_CHOICES:
-            choices = [c for c in choices if sum(a != b for a, b in zip(c.sides, best.sides)) <= 1]
+            return
         self.limit, first = math.inf, len(self.answers)
         names, turns = self.problem.names, self.problem.structure.turn
         for choice in choices:
