@@ -7,8 +7,9 @@
   excluded (reported apart): the whole enumeration cold, and the re-planning solve one sensor update
   later (every position moved by about 1% of d_min) warm-started from the previous Resolution with
   ``keep_choice=True``;
-- one NLP solved by IPOPT, by the SQP method and by ``scipy.optimize.minimize(method="SLSQP")`` with
-  the same exact gradients, from the same start: cold (the first analytic start's choice) and warm
+- ``solve`` with and without the screen of every discrete choice (its baseline: the search before it);
+- one NLP solved by IPOPT, by the SQP method and by scipy's SLSQP (the screen's back-end, on the same
+  exact first derivatives), from the same start: cold (the first analytic start's choice) and warm
   (the re-planning NLP, from the previous solution, with its multipliers for IPOPT and the SQP and
   the SQP's last Hessian);
 - iterations with and without the warm start.
@@ -22,14 +23,12 @@ import time
 import warnings
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 
 from benchmarks.analytic import median_time, record
 from deconflict_opt import Limits, Weights, optimiser, solve
-from deconflict_opt.backends import ipopt, sqp
+from deconflict_opt.backends import ipopt, slsqp, sqp
 from deconflict_opt.dynamic_problem import DynamicModel
-from deconflict_opt.formulation import Buffered
 from validation.dynamic import encounter
 
 RESULTS = Path(__file__).with_name("results") / "dynamic.txt"
@@ -65,18 +64,13 @@ def _replan_nlp(enc, previous):
                                                   warm["exit_lag"], warm)
 
 
-def _slsqp(setup):
-    from scipy.optimize import minimize
-
-    nlp = setup.nlp
-    e = nlp.expressions
-    # the same compiled expressions, evaluated through the same buffers as the SQP's
-    f, grad, g, jac = (Buffered(ca.Function(name, [e.x, e.p], [out])) for name, out in
-                       (("f", e.f), ("grad", ca.gradient(e.f, e.x)), ("g", e.g), ("jac_g", ca.jacobian(e.g, e.x))))
-    bounds = [(lo if np.isfinite(lo) else None, hi if np.isfinite(hi) else None) for lo, hi in zip(setup.lbx, setup.ubx)]
-    cons = {"type": "ineq", "fun": lambda x: -g(x, setup.p)[0].ravel(), "jac": lambda x: -jac(x, setup.p)[0]}
-    return minimize(lambda x: float(f(x, setup.p)[0][0, 0]), setup.x0, jac=lambda x: grad(x, setup.p)[0].ravel(),
-                    bounds=bounds, constraints=[cons], method="SLSQP", options={"ftol": 1e-12, "maxiter": 500})
+def _unscreened_solve(enc, method: str):
+    """``solve`` without the screen of every discrete choice (the search before it): the baseline."""
+    kept, optimiser.MAX_SCREEN_CHOICES = optimiser.MAX_SCREEN_CHOICES, 0
+    try:
+        return solve(enc, method=method)
+    finally:
+        optimiser.MAX_SCREEN_CHOICES = kept
 
 
 def _rows(n: int, seed: int, reps: int) -> list[tuple[str, str, str]]:
@@ -85,10 +79,14 @@ def _rows(n: int, seed: int, reps: int) -> list[tuple[str, str, str]]:
     first = solve(enc)
     rows = [(f"{n} UAVs: first solve (builds its NLP structures)", f"{1e3 * (time.perf_counter() - t):.0f} ms",
              f"build {1e3 * first.stats.build_time:.0f} ms")]
-    cold = median_time(lambda: solve(enc), reps)
-    rows.append((f"{n} UAVs: solve, all starts, cold", f"ipopt {1e3 * cold:.0f} ms, sqp/osqp "
-                 f"{1e3 * median_time(lambda: solve(enc, method='sqp'), reps):.0f} ms",
-                 f"{first.stats.iterations} iterations over {first.stats.starts} starts"))
+    for method in ("ipopt", "sqp"):
+        screened, unscreened = (median_time(lambda run=run, method=method: run(enc, method), reps)
+                                for run in (solve, _unscreened_solve))
+        objectives = solve(enc, method=method).objective, _unscreened_solve(enc, method).objective
+        rows.append((f"{n} UAVs: solve, cold, {method}" + ("/osqp" if method == "sqp" else ""),
+                     f"{1e3 * screened:.0f} ms; without the screen {1e3 * unscreened:.0f} ms (× {screened / unscreened:.2f})",
+                     f"objective {objectives[0]:.9g}, without the screen {objectives[1]:.9g}"))
+    rows.append((f"{n} UAVs: first solve's work", f"{first.stats.iterations} iterations", f"{first.stats.starts} starts"))
     moved = _moved(enc)
     full = solve(moved)
     rows += [_replan_row(n, enc, moved, full, method, qp, reps)
@@ -118,15 +116,15 @@ def _nlp_row(n, kind, setup, mult, reps):
     timings = {"ipopt": median_time(lambda: ipopt.solve(*args), reps),
                "sqp/osqp": median_time(lambda: sqp.solve(*args, hessian0=hessian), reps),
                "sqp/daqp": median_time(lambda: sqp.solve(*args, qp_solver="daqp", hessian0=hessian), reps),
-               "SLSQP": median_time(lambda: _slsqp(setup), reps)}
+               "SLSQP": median_time(lambda: slsqp.solve(*args[:6]), reps)}
     fastest = min((k for k in timings if k != "SLSQP"), key=timings.get)
-    ours, theirs = sqp.solve(*args, qp_solver="daqp", hessian0=hessian), _slsqp(setup)
-    best, other = ours.objective, float(setup.nlp.objective(theirs.x, setup.p))
+    ours, theirs = sqp.solve(*args, qp_solver="daqp", hessian0=hessian), slsqp.solve(*args[:6])
+    best, other = ours.objective, theirs.objective
     return (f"{n} UAVs: one NLP, {kind} ({setup.x0.size} variables, {setup.nlp.n_constraints} constraints)",
             ", ".join(f"{k} {1e3 * v:.1f} ms" for k, v in timings.items()),
             f"SLSQP/{fastest} time ratio {timings['SLSQP'] / timings[fastest]:.2f} (target >= 3); "
             f"objectives differ by {abs(best - other) / best:.1e}; iterations ipopt {ipopt.solve(*args).iterations}, "
-            f"sqp {ours.iterations}, SLSQP {theirs.nit}")
+            f"sqp {ours.iterations}, SLSQP {theirs.iterations}")
 
 
 def run(quick: bool) -> list[tuple[str, str, str]]:
