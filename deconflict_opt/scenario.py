@@ -9,6 +9,11 @@ Schema (every key optional unless marked *required*; unknown keys are errors)::
     d_min = { value = 1, unit = "NM" }     # required: the permitted distance
     vehicle = "ideal"                      # default vehicle of every UAV (default "ideal")
 
+    [origin]                               # where x = y = 0 on the Earth (WGS84; see below)
+    lat_deg = 52.0
+    lon_deg = 4.36
+    alt_m = 120                            # height above the ellipsoid of the encounter's plane (default 0)
+
     [[uav]]                                # at least two
     name = "UAV1"                          # required, unique
     x = { value = 0, unit = "m" }          # position: x and y ...
@@ -21,7 +26,7 @@ Schema (every key optional unless marked *required*; unknown keys are errors)::
     bearing_deg = 90                       # ... or bearing and distance from another UAV
     distance = { value = 3, unit = "NM" }
     from = "UAV1"                          # an earlier UAV (default: the first)
-    course_deg = 315
+    course_deg = 315                       # ... or lat_deg and lon_deg (WGS84 degrees), as in [[zone]]
     speed = { value = 20, unit = "kn" }
     vehicle = "paper"                      # a shipped model (deconflict_opt.available_models()), "ideal",
                                            # or a table { name, parameters } as in a model file
@@ -37,12 +42,19 @@ Schema (every key optional unless marked *required*; unknown keys are errors)::
 
     [[zone]]                               # a static circular keep-out zone
     name = "tower"
-    x = { value = 2, unit = "km" }
-    y = 0
+    lat_deg = 52.001                       # or x and y
+    lon_deg = 4.38
     radius = { value = 300, unit = "m" }
 
     [weights]                              # Weights: course, speed, speed_scale, time
     [limits]                               # Limits: max_course_change_deg, min/max_speed_factor
+
+Geography: a position given as ``lat_deg`` and ``lon_deg`` (one form per entry: x and y, bearing and
+distance, or latitude and longitude) is converted to the encounter's east-north plane by
+:class:`deconflict_opt.geography.LocalFrame` (pymap3d, WGS84). Its origin is the ``[origin]`` table, or
+without one the first UAV's position, which must then be given as ``lat_deg`` and ``lon_deg``; every
+point is taken at the origin's altitude. With geography, the scenario's ``frame`` reports latitudes and
+longitudes back (the CLI's output, BlueSky export).
 
 Lengths take ``m``, ``km``, ``NM`` / ``nmi`` / ``mi`` (the paper's miles are nautical miles:
 ``mi`` is 1852 m here, as the command line prints it); speeds ``m/s``, ``km/h``, ``kn``; both are
@@ -62,6 +74,7 @@ from pathlib import Path
 from . import _checks
 from .encounter import UAV, CourseSector, Encounter, KeepOutZone, unit_vector
 from .errors import InvalidInputError, InvalidTypeError
+from .geography import GeoPoint, LocalFrame, check_latitude, check_longitude
 from .options import Limits, Weights
 from .units import KNOT, NMI
 from .vehicle import Vehicle, available_models, vehicle_from_tables
@@ -69,12 +82,14 @@ from .vehicle import Vehicle, available_models, vehicle_from_tables
 LENGTH_UNITS: Mapping[str, float] = {"m": 1.0, "km": 1000.0, "NM": NMI, "nmi": NMI, "mi": NMI}
 SPEED_UNITS: Mapping[str, float] = {"m/s": 1.0, "km/h": 1.0 / 3.6, "kn": KNOT}
 
-_TOP = {"encounter", "uav", "sector", "zone", "weights", "limits"}
+_TOP = {"encounter", "origin", "uav", "sector", "zone", "weights", "limits"}
+_ORIGIN = {"lat_deg", "lon_deg", "alt_m"}
+_GEOGRAPHIC = ("lat_deg", "lon_deg")
 _ENCOUNTER = {"name", "description", "d_min", "vehicle"}
-_UAV = {"name", "x", "y", "bearing_deg", "distance", "from", "course_deg", "speed", "vehicle", "can_turn",
+_UAV = {"name", "x", "y", "lat_deg", "lon_deg", "bearing_deg", "distance", "from", "course_deg", "speed", "vehicle", "can_turn",
         "can_change_speed", "cooperative", "responsibility"}
 _SECTOR = {"uav", "from_deg", "to_deg"}
-_ZONE = {"name", "x", "y", "radius"}
+_ZONE = {"name", "x", "y", "lat_deg", "lon_deg", "radius"}
 _WEIGHTS = {f.name for f in fields(Weights)} - {"responsibility"}  # per UAV, in [[uav]]
 _LIMITS = {f.name for f in fields(Limits)}
 
@@ -90,6 +105,8 @@ class Scenario:
     weights : Weights
         With each UAV's responsibility.
     limits : Limits
+    frame : LocalFrame or None
+        Where the encounter's plane lies on the Earth, when the file gives geography (None: it does not).
     """
 
     name: str
@@ -97,6 +114,7 @@ class Scenario:
     encounter: Encounter
     weights: Weights = field(default_factory=Weights)
     limits: Limits = field(default_factory=Limits)
+    frame: LocalFrame | None = None
 
     def __post_init__(self) -> None:
         _checks.text("Scenario.name", self.name)
@@ -105,6 +123,8 @@ class Scenario:
         for name, kind in (("encounter", Encounter), ("weights", Weights), ("limits", Limits)):
             if not isinstance(getattr(self, name), kind):
                 raise InvalidTypeError(f"Scenario.{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
+        if self.frame is not None and not isinstance(self.frame, LocalFrame):
+            raise InvalidTypeError(f"Scenario.frame must be a LocalFrame or None, got {self.frame!r}")
 
 
 class _File:
@@ -186,10 +206,13 @@ def parse_scenario(text: str, where: str = "<string>", default_name: str = "enco
     head = f.table("encounter", data["encounter"], _ENCOUNTER, ("d_min",))
     d_min = f.quantity("encounter.d_min", head["d_min"], LENGTH_UNITS)
     default_vehicle = _vehicle(f, "encounter.vehicle", head.get("vehicle", "ideal"))
+    entries = f.tables("uav", data["uav"], _UAV, ("name", "course_deg", "speed"))
+    zones = f.tables("zone", data.get("zone", []), _ZONE, ("name", "radius"))
+    frame = _frame(f, data, entries, zones)
     uavs: list[UAV] = []
     responsibility: dict[str, float] = {}
-    for i, entry in enumerate(f.tables("uav", data["uav"], _UAV, ("name", "course_deg", "speed"))):
-        uav = _uav(f, f"uav[{i}]", entry, uavs, default_vehicle)
+    for i, entry in enumerate(entries):
+        uav = _uav(f, f"uav[{i}]", entry, uavs, default_vehicle, frame)
         uavs.append(uav)
         if "responsibility" in entry:
             responsibility[uav.name] = f.build(f"uav[{i}].responsibility", _checks.positive, "responsibility",
@@ -197,8 +220,9 @@ def parse_scenario(text: str, where: str = "<string>", default_name: str = "enco
     hazards: list[CourseSector | KeepOutZone] = []
     for i, s in enumerate(f.tables("sector", data.get("sector", []), _SECTOR, tuple(_SECTOR))):
         hazards.append(f.build(f"sector[{i}]", CourseSector, s["uav"], s["from_deg"], s["to_deg"]))
-    for i, z in enumerate(f.tables("zone", data.get("zone", []), _ZONE, tuple(_ZONE))):
-        x, y, r = (f.quantity(f"zone[{i}].{k}", z[k], LENGTH_UNITS) for k in ("x", "y", "radius"))
+    for i, z in enumerate(zones):
+        x, y = _point(f, f"zone[{i}]", z, frame)
+        r = f.quantity(f"zone[{i}].radius", z["radius"], LENGTH_UNITS)
         hazards.append(f.build(f"zone[{i}]", KeepOutZone, z["name"], x, y, r))
     weights = f.table("weights", data.get("weights", {}), _WEIGHTS)
     limits = f.table("limits", data.get("limits", {}), _LIMITS)
@@ -207,7 +231,7 @@ def parse_scenario(text: str, where: str = "<string>", default_name: str = "enco
         description=f.build("encounter.description", _text_or_empty, head.get("description", "")),
         encounter=f.build("encounter", Encounter, tuple(uavs), d_min, tuple(hazards)),
         weights=f.build("weights", Weights, responsibility=responsibility, **weights),
-        limits=f.build("limits", Limits, **limits))
+        limits=f.build("limits", Limits, **limits), frame=frame)
 
 
 def _text_or_empty(value: object) -> str:
@@ -231,18 +255,62 @@ def _vehicle(f: _File, path: str, value: object) -> Vehicle:
     return vehicle_from_tables(f"{f.where}: {path}", table, table["parameters"])
 
 
-def _position(f: _File, path: str, entry: dict, earlier: list[UAV]) -> tuple[float, float]:
-    cartesian, polar = {"x", "y"} & set(entry), {"bearing_deg", "distance", "from"} & set(entry)
-    if cartesian and polar:
-        raise f.error(path, f"give x and y, or bearing_deg and distance, not both (got {sorted(cartesian | polar)})")
-    if cartesian:
-        if cartesian != {"x", "y"}:
-            raise f.error(path, f"needs both x and y, got only {sorted(cartesian)}")
+_FORMS = {"x and y": ("x", "y"), "lat_deg and lon_deg": _GEOGRAPHIC,
+          "bearing_deg and distance": ("bearing_deg", "distance", "from")}
+
+
+def _form(f: _File, path: str, entry: dict, forms: tuple[str, ...]) -> str:
+    """Which of ``forms`` (keys of ``_FORMS``) places an entry: exactly one, complete (``from`` optional)."""
+    given = {name: sorted(set(_FORMS[name]) & set(entry)) for name in forms}
+    used = [name for name in forms if given[name]]
+    if len(used) > 1:
+        keys = sorted(k for name in used for k in given[name])
+        raise f.error(path, f"give {', or '.join(forms)}, not several (got {keys})")
+    if not used:
+        raise f.error(path, f"needs a position: {', or '.join(forms)}")
+    missing = [k for k in _FORMS[used[0]] if k not in entry and k != "from"]
+    if missing:
+        raise f.error(path, f"needs {used[0]}, got only {given[used[0]]}")
+    return used[0]
+
+
+def _geopoint(f: _File, path: str, table: dict, alt_m: float) -> GeoPoint:
+    lat = f.build(f"{path}.lat_deg", check_latitude, "lat_deg", table["lat_deg"])
+    lon = f.build(f"{path}.lon_deg", check_longitude, "lon_deg", table["lon_deg"])
+    return GeoPoint(lat, lon, alt_m)
+
+
+def _frame(f: _File, data: dict, uavs: list[dict], zones: list[dict]) -> LocalFrame | None:
+    """The ``[origin]`` table's frame; else, when any entry gives latitude and longitude, the first UAV's
+    position's (None: the file has no geography)."""
+    if "origin" in data:
+        table = f.table("origin", data["origin"], _ORIGIN, _GEOGRAPHIC)
+        alt = f.number("origin.alt_m", table["alt_m"]) if "alt_m" in table else 0.0
+        return LocalFrame(_geopoint(f, "origin", table, alt))
+    geographic = [f"{kind}[{i}]" for kind, entries in (("uav", uavs), ("zone", zones))
+                  for i, entry in enumerate(entries) if set(_GEOGRAPHIC) & set(entry)]
+    if not geographic:
+        return None
+    if _form(f, "uav[0]", uavs[0], tuple(_FORMS)) != "lat_deg and lon_deg":
+        raise f.error(geographic[0], "lat_deg and lon_deg need an [origin] table, or the first UAV placed by "
+                                     "lat_deg and lon_deg (the default origin)")
+    return LocalFrame(_geopoint(f, "uav[0]", uavs[0], 0.0))
+
+
+def _point(f: _File, path: str, entry: dict, frame: LocalFrame | None) -> tuple[float, float]:
+    """The position of a zone (or a UAV) given as x and y, or latitude and longitude."""
+    if _form(f, path, entry, ("x and y", "lat_deg and lon_deg")) == "x and y":
         return f.quantity(f"{path}.x", entry["x"], LENGTH_UNITS), f.quantity(f"{path}.y", entry["y"], LENGTH_UNITS)
-    if not {"bearing_deg", "distance"} <= polar:
-        raise f.error(path, "needs a position: x and y, or bearing_deg and distance (from an earlier UAV)")
+    assert frame is not None  # (_frame made one for every file with geography)
+    local = frame.to_local(_geopoint(f, path, entry, frame.origin.alt_m))
+    return local.east, local.north
+
+
+def _position(f: _File, path: str, entry: dict, earlier: list[UAV], frame: LocalFrame | None) -> tuple[float, float]:
+    if _form(f, path, entry, tuple(_FORMS)) != "bearing_deg and distance":
+        return _point(f, path, entry, frame)
     if not earlier:
-        raise f.error(path, "the first UAV needs x and y (bearing_deg and distance are from an earlier UAV)")
+        raise f.error(path, "the first UAV needs x and y, or lat_deg and lon_deg (bearing_deg and distance are from an earlier UAV)")
     names = [u.name for u in earlier]
     ref_name = entry.get("from", names[0])
     if ref_name not in names:
@@ -256,10 +324,11 @@ def _position(f: _File, path: str, entry: dict, earlier: list[UAV]) -> tuple[flo
     return ref.x + distance * float(bx), ref.y + distance * float(by)
 
 
-def _uav(f: _File, path: str, entry: dict, earlier: list[UAV], default_vehicle: Vehicle) -> UAV:
+def _uav(f: _File, path: str, entry: dict, earlier: list[UAV], default_vehicle: Vehicle,
+         frame: LocalFrame | None) -> UAV:
     # checked here, not by UAV(...) below: its errors are reported against the whole entry (with its speed)
     name = f.build(f"{path}.name", _checks.text, "UAV.name", entry["name"])
-    x, y = _position(f, path, entry, earlier)
+    x, y = _position(f, path, entry, earlier, frame)
     vehicle = _vehicle(f, f"{path}.vehicle", entry["vehicle"]) if "vehicle" in entry else default_vehicle
     flags = {}
     for key in ("can_turn", "can_change_speed", "cooperative"):
@@ -289,6 +358,10 @@ def to_toml(scenario: Scenario) -> str:
     if scenario.description:
         lines.append(f"description = {_toml(scenario.description)}")
     lines.append(f"d_min = {_toml(enc.d_min)}")
+    if scenario.frame is not None:
+        o = scenario.frame.origin
+        lines += ["", "[origin]", f"lat_deg = {_toml(o.lat_deg)}", f"lon_deg = {_toml(o.lon_deg)}",
+                  f"alt_m = {_toml(o.alt_m)}"]
     for u in enc.uavs:
         lines += ["", "[[uav]]", f"name = {_toml(u.name)}", f"x = {_toml(u.x)}", f"y = {_toml(u.y)}",
                   f"course_deg = {_toml(u.course_deg)}", f"speed = {_toml(u.speed)}",
