@@ -2,7 +2,9 @@
 
 ``deconflict solve FILE.toml`` resolves an encounter file (:mod:`deconflict_opt.scenario`) and prints
 the manoeuvre of every UAV, the separation of every pair and the status (``--json`` for machines,
-``--plot`` for figures); ``deconflict areas FILE.toml --plot FILE`` draws the dangerous areas and bands;
+``--plot`` for figures, latitudes and longitudes when the file gives geography); ``deconflict solve
+FILE.scn --d-min 50`` reads a BlueSky scenario instead, and ``--export-scn OUT.scn`` writes the
+resolution as one (:mod:`deconflict_opt.bluesky`); ``deconflict areas FILE.toml --plot FILE`` draws the dangerous areas and bands;
 ``deconflict study FILE.toml --out DIR`` a sensitivity study; ``deconflict example fig7`` the analytic
 report of one of the paper's encounters. (The validation campaigns are the repository's, not the
 installed package's: ``make validate``.)
@@ -23,10 +25,12 @@ import json
 import math
 import os
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 from .encounter import Pair
 from .errors import DeconflictError, InvalidInputError
+from .geography import GeoPoint, LocalFrame
 from .summary import CLOSE_FACTOR
 from .units import KNOT, NMI
 
@@ -134,7 +138,8 @@ def _solve_report(scenario, res, check, factor: float) -> str:
              *_summary_lines(summary),
              f"method {res.stats.method}, {res.stats.starts} starts, solve {res.stats.solve_time:.3f} s "
              f"(+ build {res.stats.build_time:.3f} s)",
-             "", *_manoeuvre_table(scenario.encounter, res), "", _close_heading(summary, "pairs")]
+             "", *_manoeuvre_table(scenario.encounter, res), *_positions_table(scenario.frame, _key_points(res)),
+             "", _close_heading(summary, "pairs")]
     return "\n".join(lines + _separation_table(res, check, summary))
 
 
@@ -172,6 +177,81 @@ def _separation_table(res, check, summary) -> list[str]:
     return lines
 
 
+@dataclass(frozen=True)
+class _KeyPoints:
+    """Where one UAV is (east, north in m) at the start, when its manoeuvre starts and when it returns."""
+
+    uav: str
+    start: tuple[float, float]
+    onset: tuple[float, float] | None
+    back: tuple[float, float] | None
+
+
+def _key_points(res) -> list[_KeyPoints]:
+    """Every UAV's key points on the flown trajectory: the onset of its first change (None: it holds) and the
+    start of its return (None: held)."""
+    from .summary import is_manoeuvre
+
+    out = []
+    for i, (u, m) in enumerate(zip(res.encounter.uavs, res.manoeuvres)):
+        moves = is_manoeuvre(u, m.course_deg, m.speed)
+        onset = min(m.turn_onset, m.brake_onset) if moves else math.nan
+        back = m.return_time if moves and math.isfinite(m.return_time) else math.nan
+        tr = res.trajectory([0.0 if math.isnan(onset) else onset, 0.0 if math.isnan(back) else back])
+        at = [(float(tr.x[i, j]), float(tr.y[i, j])) for j in (0, 1)]
+        out.append(_KeyPoints(u.name, (u.x, u.y), None if math.isnan(onset) else at[0],
+                              None if math.isnan(back) else at[1]))
+    return out
+
+
+def _analytic_key_points(res, encounter) -> list[_KeyPoints]:
+    """The analytic method's manoeuvres start at t = 0 and are held."""
+    from .summary import is_manoeuvre
+
+    return [_KeyPoints(u.name, (u.x, u.y), (u.x, u.y) if is_manoeuvre(u, m.course_deg, m.speed) else None, None)
+            for u, m in zip(encounter.uavs, res.motions)]
+
+
+def _geo(frame: LocalFrame, xy: tuple[float, float] | None) -> GeoPoint | None:
+    return None if xy is None else frame.to_geodetic(xy[0], xy[1])
+
+
+def _latlon(point: GeoPoint | None) -> str:
+    return "-" if point is None else f"{point.lat_deg:.7f}, {point.lon_deg:.7f}"
+
+
+def _positions_table(frame: LocalFrame | None, points: list[_KeyPoints]) -> list[str]:
+    """The key points in WGS84 degrees, when the encounter came with geography (else nothing)."""
+    if frame is None:
+        return []
+    o = frame.origin
+    lines = ["", f"positions (WGS84 lat, lon in degrees; local frame origin {o.lat_deg:.7f}, {o.lon_deg:.7f}, "
+                 f"{o.alt_m:g} m)",
+             f"{'UAV':<8}{'start':>26}{'manoeuvre onset':>26}{'return':>26}"]
+    for k in points:
+        lines.append(f"{k.uav:<8}{_latlon(_geo(frame, k.start)):>26}{_latlon(_geo(frame, k.onset)):>26}"
+                     f"{_latlon(_geo(frame, k.back)):>26}")
+    return lines
+
+
+def _origin_json(frame: LocalFrame | None) -> dict | None:
+    o = None if frame is None else frame.origin
+    return None if o is None else {"lat_deg": o.lat_deg, "lon_deg": o.lon_deg, "alt_m": o.alt_m}
+
+
+def _point_json(frame: LocalFrame, xy: tuple[float, float] | None) -> dict | None:
+    p = _geo(frame, xy)
+    return None if p is None else {"lat_deg": p.lat_deg, "lon_deg": p.lon_deg}
+
+
+def _positions_json(frame: LocalFrame | None, k: _KeyPoints) -> dict | None:
+    """A manoeuvre's ``position`` (docs/json_format.md): null without geography."""
+    if frame is None:
+        return None
+    return {"start": _point_json(frame, k.start), "onset": _point_json(frame, k.onset),
+            "return": _point_json(frame, k.back)}
+
+
 def _json(data) -> str:
     """JSON text with every non-finite number (an unlimited return time, no objective) as null."""
     def clean(x):
@@ -193,20 +273,22 @@ def _summary_json(summary) -> dict:
     return {"smallest_separation": _approach_json(summary.closest), "manoeuvring": list(summary.manoeuvring)}
 
 
-def _solve_json(res, check) -> dict:
+def _solve_json(res, check, frame: LocalFrame | None = None) -> dict:
     """The machine-readable result of ``solve`` (SI units, degrees for courses; docs/json_format.md)."""
     from .summary import summarise
 
     flown = {(s.first, s.second): s for s in check.separations}
+    points = _key_points(res) if frame is not None else [None] * len(res.manoeuvres)
     return {
         "schema_version": JSON_SCHEMA_VERSION, "status": res.status.value, "reason": res.reason,
         "objective": res.objective, "method": res.stats.method, "verified": check.ok, "d_min": res.encounter.d_min,
-        **_summary_json(summarise(res)),
+        **_summary_json(summarise(res)), "origin": _origin_json(frame),
         "manoeuvres": [{"uav": m.uav, "course_deg": m.course_deg, "course_change_deg": m.course_change_deg,
                         "speed": m.speed, "turn_onset": m.turn_onset, "brake_onset": m.brake_onset,
                         "braking": m.braking, "return_time": m.return_time,
-                        "time_loss": res.time_loss.get(m.uav, 0.0), "offset": res.offset.get(m.uav, 0.0)}
-                       for m in res.manoeuvres],
+                        "time_loss": res.time_loss.get(m.uav, 0.0), "offset": res.offset.get(m.uav, 0.0),
+                        "position": _positions_json(frame, k)}
+                       for m, k in zip(res.manoeuvres, points)],
         "separations": [{"first": s.first, "second": s.second, "distance": s.distance, "time": s.time,
                          "flown": flown[(s.first, s.second)].distance if (s.first, s.second) in flown else None}
                         for s in res.separations],
@@ -215,17 +297,19 @@ def _solve_json(res, check) -> dict:
     }
 
 
-def _analytic_json(res, encounter) -> dict:
+def _analytic_json(res, encounter, frame: LocalFrame | None = None) -> dict:
     """The machine-readable result of ``solve --method analytic`` (SI units, degrees for courses;
     docs/json_format.md)."""
     from .summary import analytic_separations, summarise_analytic
 
+    points = _analytic_key_points(res, encounter)
     # objective: the nearest safe point's distance from the programme, in the metric of its kind
     return {"schema_version": JSON_SCHEMA_VERSION, "status": res.status.value, "reason": res.reason,
             "objective": res.cost, "method": "analytic", "manoeuvre": res.kind.value,
             "pair": [res.pair.first, res.pair.second], "acceptable": res.joint.acceptable, "d_min": encounter.d_min,
-            **_summary_json(summarise_analytic(res, encounter)),
-            "manoeuvres": [{"uav": m.uav, "course_deg": m.course_deg, "speed": m.speed} for m in res.motions],
+            **_summary_json(summarise_analytic(res, encounter)), "origin": _origin_json(frame),
+            "manoeuvres": [{"uav": m.uav, "course_deg": m.course_deg, "speed": m.speed,
+                            "position": _positions_json(frame, k)} for m, k in zip(res.motions, points)],
             "separations": [_approach_json(s) for s in analytic_separations(res)],
             "zones": [{"uav": z.first, "zone": z.second, "distance": z.distance, "time": z.time}
                       for z in res.joint.zones]}
@@ -261,6 +345,7 @@ def _analytic_report(scenario, res, factor: float) -> str:
     lines += [f"  {s.first}-{s.second}: D_min {s.distance / NMI:.3f} mi at {s.time:.1f} s" for s in summary.close]
     lines += [f"  {z.first}-zone {z.second}: {z.distance / NMI:.3f} mi from its centre at {z.time:.1f} s"
               for z in _close_zones(res.joint.zones, radius, factor)]
+    lines += _positions_table(scenario.frame, _analytic_key_points(res, scenario.encounter))
     return "\n".join(lines)
 
 
@@ -287,25 +372,84 @@ def _figure_target(path: Path | None):
     return None if path is None else FigureTarget.check("--plot", path)
 
 
-def _cmd_solve(args) -> int:
-    from .optimiser import solve
+def _load_scenario(args):
+    """The encounter file, or the BlueSky scenario (``.scn``) with ``--d-min`` and ``--vehicle``."""
+    if args.file.suffix.lower() == ".scn":
+        from .bluesky import load_scn
+        from .vehicle import Vehicle
+
+        if args.d_min is None:
+            raise InvalidInputError(f"{args.file}: a BlueSky scenario carries no separation: give --d-min METRES")
+        vehicle = Vehicle.ideal() if args.vehicle in (None, "ideal") else Vehicle.load(args.vehicle)
+        return load_scn(args.file, args.d_min, vehicle)
     from .scenario import load_scenario
 
-    scenario = load_scenario(args.file)
+    for option, value in (("--d-min", args.d_min), ("--vehicle", args.vehicle)):
+        if value is not None:
+            raise InvalidInputError(f"{option} is for BlueSky scenarios (.scn); {args.file} gives its own")
+    return load_scenario(args.file)
+
+
+def _scn_target(path: Path | None) -> Path | None:
+    """The ``--export-scn`` file, refused before any solve if it cannot be written."""
+    from ._checks import writable_folder
+
+    if path is None:
+        return None
+    if path.is_dir():
+        raise InvalidInputError(f"--export-scn {str(path)!r} is a folder, not a file")
+    writable_folder("--export-scn", path.parent)
+    return path
+
+
+def _export_scn(path: Path, scenario, manoeuvres, status, out) -> None:
+    """Write the resolution as a BlueSky scenario (a frame at 0°, 0° for an encounter without geography)."""
+    from .bluesky import write_scn
+
+    if not status.solved:
+        print(f"--export-scn: {path} not written: status {status.value} carries no manoeuvre to fly", file=sys.stderr)
+        return
+    frame = scenario.frame
+    if frame is None:
+        frame = LocalFrame(GeoPoint(0.0, 0.0))
+        print("--export-scn: the encounter has no geography: its origin is placed at 0°N 0°E", file=sys.stderr)
+    print(f"wrote {write_scn(path, scenario.encounter, frame, manoeuvres, scenario.name)}", file=out)
+
+
+def _analytic_manoeuvres(res, encounter) -> list:
+    """The analytic method's motions as manoeuvres flown from t = 0 and held."""
+    from .resolution import Manoeuvre
+
+    return [Manoeuvre(m.uav, m.course_deg, m.speed, 0.0, 0.0, "none" if m.speed == u.speed else "instant", math.inf,
+                      (m.course_deg - u.course_deg + 180.0) % 360.0 - 180.0)
+            for u, m in zip(encounter.uavs, res.motions)]
+
+
+def _cmd_solve(args) -> int:
+    from .optimiser import solve
+
+    scenario = _load_scenario(args)
     target = _figure_target(args.plot)
+    export = _scn_target(args.export_scn)
+    out = sys.stderr if args.json else sys.stdout
     if args.method == "analytic":
         from .analytic import resolve_analytic
 
         res = resolve_analytic(scenario.encounter, scenario.limits)
-        print(_json(_analytic_json(res, scenario.encounter)) if args.json
+        print(_json(_analytic_json(res, scenario.encounter, scenario.frame)) if args.json
               else _analytic_report(scenario, res, args.pairs_within))
+        if export is not None:
+            _export_scn(export, scenario, _analytic_manoeuvres(res, scenario.encounter), res.status, out)
         return 0 if res.status.solved else 1
     res = solve(scenario.encounter, method=args.method, weights=scenario.weights, limits=scenario.limits)
     check = res.verify()
-    print(_json(_solve_json(res, check)) if args.json else _solve_report(scenario, res, check, args.pairs_within))
+    print(_json(_solve_json(res, check, scenario.frame)) if args.json
+          else _solve_report(scenario, res, check, args.pairs_within))
     if target is not None:
         for path in _plot_solve(res, target, scenario.name):
-            print(f"wrote {path}", file=sys.stderr if args.json else sys.stdout)
+            print(f"wrote {path}", file=out)
+    if export is not None:
+        _export_scn(export, scenario, res.manoeuvres, res.status, out)
     return 0 if res.status.solved and check.ok else 1
 
 
@@ -372,6 +516,17 @@ def _factor(text: str) -> float:
     return value
 
 
+def _metres(text: str) -> float:
+    """A finite distance > 0 in metres (``--d-min``)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"must be a distance > 0 in metres, got {text!r}")
+    return value
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="deconflict", description=__doc__.splitlines()[0],
                                      epilog="encounter file schema: python -c 'import deconflict_opt.scenario as s; "
@@ -382,7 +537,7 @@ def _parser() -> argparse.ArgumentParser:
     ex.add_argument("name", nargs="?", default="fig7", choices=sorted(EXAMPLES))
     ex.set_defaults(run=_cmd_example)
     so = sub.add_parser("solve", help="resolve an encounter file: manoeuvres, separations, status")
-    so.add_argument("file", type=Path, help="encounter file (TOML)")
+    so.add_argument("file", type=Path, help="encounter file (TOML), or a BlueSky scenario (.scn; with --d-min)")
     so.add_argument("--method", choices=["ipopt", "sqp", "sqpmethod", "analytic"], default="ipopt")
     so.add_argument("--json", action="store_true", help="machine-readable output, every pair (docs/json_format.md)")
     so.add_argument("--pairs-within", type=_factor, default=CLOSE_FACTOR, metavar="F",
@@ -390,6 +545,12 @@ def _parser() -> argparse.ArgumentParser:
     so.add_argument("--plot", type=Path, default=None, metavar="FILE_OR_DIR",
                     help="a file with a suffix (.png, .svg, .pdf, ...: trajectories and separations) or a folder "
                          "(one PNG per figure, and the bands)")
+    so.add_argument("--d-min", type=_metres, default=None, metavar="METRES",
+                    help="the permitted distance, for a BlueSky scenario (which carries none)")
+    so.add_argument("--vehicle", default=None, metavar="NAME",
+                    help="every UAV's vehicle, for a BlueSky scenario: 'ideal' (default) or a shipped model")
+    so.add_argument("--export-scn", type=Path, default=None, metavar="OUT.scn",
+                    help="write the resolution as a BlueSky scenario: CRE lines, timed HDG and SPD commands")
     so.set_defaults(run=_cmd_solve)
     ar = sub.add_parser("areas", help="draw the dangerous areas and bands of an encounter")
     ar.add_argument("file", type=Path)

@@ -1,5 +1,6 @@
 """The command line's main job."""
 
+import math
 import shutil
 import subprocess
 import sys
@@ -396,5 +397,90 @@ def test_json_format_is_documented():
 
     assert f"now **{JSON_SCHEMA_VERSION}**" in doc
     for field in ("schema_version", "smallest_separation", "manoeuvring", "separations", "flown", "return_time",
-                  "acceptable", "pair"):
+                  "acceptable", "pair", "origin", "position", "onset"):
         assert f"`{field}`" in doc, field
+
+
+# ------------------------------------------------------------ geography and BlueSky
+
+def test_solve_reports_latitude_and_longitude_with_geography(capsys):
+    assert main(["solve", str(EXAMPLES_DIR / "delft_pair.toml")]) == 0
+    out = capsys.readouterr().out
+    assert "positions (WGS84 lat, lon in degrees; local frame origin 52.0000000, 4.3600000, 120 m)" in out
+    assert "52.0000000, 4.3578159" in out and "52.0000000, 4.3621841" in out
+    assert main(["solve", str(EXAMPLES_DIR / "fig7.toml")]) == 0
+    assert "WGS84" not in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("method", ["ipopt", "analytic"])
+def test_solve_json_has_the_origin_and_positions(method, capsys):
+    import json
+
+    from deconflict_opt.geography import GeoPoint, LocalFrame
+
+    assert main(["solve", str(EXAMPLES_DIR / "delft_pair.toml"), "--method", method, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["schema_version"] == 1 and out["origin"] == {"lat_deg": 52.0, "lon_deg": 4.36, "alt_m": 120.0}
+    frame = LocalFrame(GeoPoint(52.0, 4.36, 120.0))
+    for m, east in zip(out["manoeuvres"], (-150.0, 150.0)):
+        start = m["position"]["start"]
+        local = frame.to_local(GeoPoint(start["lat_deg"], start["lon_deg"], 120.0))
+        assert (local.east, local.north) == pytest.approx((east, 0.0), abs=1e-6)
+        assert m["position"]["onset"] == start and m["position"]["return"] is None  # instantaneous, held
+    assert main(["solve", str(EXAMPLES_DIR / "fig7.toml"), "--method", method, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["origin"] is None and all(m["position"] is None for m in out["manoeuvres"])
+
+
+def test_export_scn_and_solve_it_again(tmp_path, capsys):
+    from deconflict_opt.bluesky import load_scn
+    from deconflict_opt.scenario import load_scenario
+
+    out_scn = tmp_path / "delft.scn"
+    assert main(["solve", str(EXAMPLES_DIR / "delft_pair.toml"), "--export-scn", str(out_scn)]) == 0
+    assert f"wrote {out_scn}" in capsys.readouterr().out
+    text = out_scn.read_text(encoding="utf-8")
+    assert text.count(">CRE ") == 2 and ">HDG UAV1," in text and ">HDG UAV2," in text
+    original = load_scenario(EXAMPLES_DIR / "delft_pair.toml")
+    back = load_scn(out_scn, 50.0, origin=original.frame.origin)
+    for u, v in zip(original.encounter.uavs, back.encounter.uavs):
+        assert math.hypot(u.x - v.x, u.y - v.y) < 1e-6
+    assert main(["solve", str(out_scn), "--d-min", "50", "--method", "analytic"]) == 0
+    assert "positions (WGS84" in capsys.readouterr().out
+
+
+def test_export_scn_without_geography_places_the_origin_at_0_0(tmp_path, capsys):
+    assert main(["solve", str(EXAMPLES_DIR / "fig7.toml"), "--method", "analytic", "--export-scn",
+                 str(tmp_path / "f.scn")]) == 0
+    assert "origin is placed at 0°N 0°E" in capsys.readouterr().err
+    assert ">HDG UAV1,52.1" in (tmp_path / "f.scn").read_text(encoding="utf-8")
+
+
+def test_export_scn_is_not_written_without_a_manoeuvre(tmp_path, capsys):
+    assert main(["solve", str(EXAMPLES_DIR / "three_uav.toml"), "--method", "analytic", "--export-scn",
+                 str(tmp_path / "t.scn")]) == 1
+    assert "not written: status infeasible" in capsys.readouterr().err and not (tmp_path / "t.scn").exists()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--d-min", "50"], "--d-min is for BlueSky scenarios (.scn)"),
+    (["--vehicle", "paper"], "--vehicle is for BlueSky scenarios (.scn)"),
+    (["--export-scn", "/proc/x.scn"], "--export-scn: cannot write in the folder '/proc'"),
+])
+def test_bluesky_options_are_checked_before_the_solve(args, message, capsys):
+    assert main(["solve", str(EXAMPLES_DIR / "fig7.toml"), *args]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_a_scn_needs_d_min(tmp_path, capsys):
+    path = tmp_path / "p.scn"
+    path.write_text("00:00:00.00>CRE A,M600,52,4.36,90,400,20\n00:00:00.00>CRE B,M600,52,4.37,270,400,20\n",
+                    encoding="utf-8")
+    assert main(["solve", str(path)]) == 2
+    assert "a BlueSky scenario carries no separation: give --d-min METRES" in capsys.readouterr().err
+    assert main(["solve", str(path), "--d-min", "100", "--vehicle", "jumbo"]) == 2
+    assert "unknown vehicle name 'jumbo'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["solve", str(path), "--d-min", "-1"])
+    assert "--d-min: must be a distance > 0 in metres" in capsys.readouterr().err
+    assert main(["solve", str(path), "--d-min", "100", "--method", "analytic"]) == 0
