@@ -54,7 +54,7 @@ distance, or latitude and longitude) is converted to the encounter's east-north 
 :class:`deconflict_opt.geography.LocalFrame` (pymap3d, WGS84). Its origin is the ``[origin]`` table, or
 without one the first UAV's position, which must then be given as ``lat_deg`` and ``lon_deg``; every
 point is taken at the origin's altitude. With geography, the scenario's ``frame`` reports latitudes and
-longitudes back (the CLI's output, BlueSky export).
+longitudes back (the CLI's output, BlueSky export; docs/geography_and_bluesky.md).
 
 Lengths take ``m``, ``km``, ``NM`` / ``nmi`` / ``mi`` (the paper's miles are nautical miles:
 ``mi`` is 1852 m here, as the command line prints it); speeds ``m/s``, ``km/h``, ``kn``; both are
