@@ -30,7 +30,7 @@ from pathlib import Path
 
 from .encounter import Pair
 from .errors import DeconflictError, InvalidInputError
-from .geography import GeoPoint, LocalFrame
+from .geography import EastNorth, GeoPoint, LocalFrame
 from .summary import CLOSE_FACTOR
 from .units import KNOT, NMI
 
@@ -182,9 +182,9 @@ class _KeyPoints:
     """Where one UAV is (east, north in m) at the start, when its manoeuvre starts and when it returns."""
 
     uav: str
-    start: tuple[float, float]
-    onset: tuple[float, float] | None
-    back: tuple[float, float] | None
+    start: EastNorth
+    onset: EastNorth | None
+    back: EastNorth | None
 
 
 def _key_points(res) -> list[_KeyPoints]:
@@ -198,8 +198,8 @@ def _key_points(res) -> list[_KeyPoints]:
         onset = min(m.turn_onset, m.brake_onset) if moves else math.nan
         back = m.return_time if moves and math.isfinite(m.return_time) else math.nan
         tr = res.trajectory([0.0 if math.isnan(onset) else onset, 0.0 if math.isnan(back) else back])
-        at = [(float(tr.x[i, j]), float(tr.y[i, j])) for j in (0, 1)]
-        out.append(_KeyPoints(u.name, (u.x, u.y), None if math.isnan(onset) else at[0],
+        at = [EastNorth(float(tr.x[i, j]), float(tr.y[i, j])) for j in (0, 1)]
+        out.append(_KeyPoints(u.name, EastNorth(u.x, u.y), None if math.isnan(onset) else at[0],
                               None if math.isnan(back) else at[1]))
     return out
 
@@ -208,12 +208,12 @@ def _analytic_key_points(res, encounter) -> list[_KeyPoints]:
     """The analytic method's manoeuvres start at t = 0 and are held."""
     from .summary import is_manoeuvre
 
-    return [_KeyPoints(u.name, (u.x, u.y), (u.x, u.y) if is_manoeuvre(u, m.course_deg, m.speed) else None, None)
-            for u, m in zip(encounter.uavs, res.motions)]
+    return [_KeyPoints(u.name, EastNorth(u.x, u.y), EastNorth(u.x, u.y) if is_manoeuvre(u, m.course_deg, m.speed)
+                       else None, None) for u, m in zip(encounter.uavs, res.motions)]
 
 
-def _geo(frame: LocalFrame, xy: tuple[float, float] | None) -> GeoPoint | None:
-    return None if xy is None else frame.to_geodetic(xy[0], xy[1])
+def _geo(frame: LocalFrame, point: EastNorth | None) -> GeoPoint | None:
+    return None if point is None else frame.to_geodetic(point.east, point.north)
 
 
 def _latlon(point: GeoPoint | None) -> str:
@@ -239,8 +239,8 @@ def _origin_json(frame: LocalFrame | None) -> dict | None:
     return None if o is None else {"lat_deg": o.lat_deg, "lon_deg": o.lon_deg, "alt_m": o.alt_m}
 
 
-def _point_json(frame: LocalFrame, xy: tuple[float, float] | None) -> dict | None:
-    p = _geo(frame, xy)
+def _point_json(frame: LocalFrame, point: EastNorth | None) -> dict | None:
+    p = _geo(frame, point)
     return None if p is None else {"lat_deg": p.lat_deg, "lon_deg": p.lon_deg}
 
 
