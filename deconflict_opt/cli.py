@@ -24,6 +24,7 @@ import argparse
 import json
 import math
 import os
+import signal
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,9 +32,16 @@ from pathlib import Path
 from .encounter import Pair
 from .errors import DeconflictError, InvalidInputError
 from .geography import EastNorth, GeoPoint, LocalFrame
+from .status import Status
 from .summary import CLOSE_FACTOR
 from .units import KNOT, NMI
 
+EXIT_CUT_SHORT = 3
+"""Exit code of a solve its ``--time-limit`` cut short with a manoeuvre (the best found so far, verified)."""
+EXIT_INTERRUPTED = 130
+"""Exit code of a run Ctrl-C ended (128 + SIGINT, as a shell reports it); a solve prints its best so far."""
+PROGRESS_AFTER = 1.0
+"""Seconds of solving after which progress is reported on standard error, then at most once a second."""
 EXIT_BROKEN_PIPE = 141
 """Exit code when the reader of standard output stopped reading (``| head``): 128 + SIGPIPE, as a
 shell reports a program that the signal ended."""
@@ -441,7 +449,10 @@ def _cmd_solve(args) -> int:
         if export is not None:
             _export_scn(export, scenario, _analytic_manoeuvres(res, scenario.encounter), res.status, out)
         return 0 if res.status.solved else 1
-    res = solve(scenario.encounter, method=args.method, weights=scenario.weights, limits=scenario.limits)
+    with _StopOnInterrupt() as interrupt:
+        res = solve(scenario.encounter, method=args.method, weights=scenario.weights, limits=scenario.limits,
+                    qp_solver=args.qp_solver, time_limit=args.time_limit, should_stop=interrupt.requested,
+                    progress=None if args.quiet else _ProgressLine())
     check = res.verify()
     print(_json(_solve_json(res, check, scenario.frame)) if args.json
           else _solve_report(scenario, res, check, args.pairs_within))
@@ -450,7 +461,48 @@ def _cmd_solve(args) -> int:
             print(f"wrote {path}", file=out)
     if export is not None:
         _export_scn(export, scenario, res.manoeuvres, res.status, out)
+    if res.status is Status.INTERRUPTED:
+        return EXIT_INTERRUPTED
+    if res.status is Status.TIME_LIMIT:  # (with no answer yet, nothing to fly)
+        return EXIT_CUT_SHORT if check.ok else 1
     return 0 if res.status.solved and check.ok else 1
+
+
+class _StopOnInterrupt:
+    """Ctrl-C during a solve asks it to stop (between its NLP solves) instead of raising: CasADi would
+    swallow the interrupt inside a solve, and a traceback would lose the answer found so far."""
+
+    def __init__(self) -> None:
+        self.pressed = False
+
+    def requested(self) -> bool:
+        return self.pressed
+
+    def __enter__(self) -> _StopOnInterrupt:
+        self.previous = signal.signal(signal.SIGINT, self._press)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        signal.signal(signal.SIGINT, self.previous)
+
+    def _press(self, signum, frame) -> None:
+        if not self.pressed:
+            print("interrupted: finishing the NLP solve under way, then the best answer so far", file=sys.stderr)
+        self.pressed = True
+
+
+class _ProgressLine:
+    """A solve's progress on standard error, once it has run :data:`PROGRESS_AFTER` s, then at most once a second."""
+
+    def __init__(self) -> None:
+        self.next = PROGRESS_AFTER
+
+    def __call__(self, progress) -> None:
+        if progress.elapsed >= self.next:
+            self.next = progress.elapsed + 1.0
+            best = "none yet" if progress.best_objective is None else f"{progress.best_objective:.6g}"
+            print(f"{progress.elapsed:6.1f} s  {progress.solves} NLP solves, best objective {best}  ({progress.last})",
+                  file=sys.stderr, flush=True)
 
 
 def _cmd_areas(args) -> int:
@@ -505,26 +557,22 @@ def _version() -> str:
         return "unknown (not installed)"
 
 
-def _factor(text: str) -> float:
-    """A finite factor > 0 (``--pairs-within``)."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0.0):
-        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}")
-    return value
+def _positive(what: str):
+    """An argparse type: a finite number > 0, refused in the words ``what`` (a factor, a distance, ...)."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not (math.isfinite(value) and value > 0.0):
+            raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}")
+        return value
+    return parse
 
 
-def _metres(text: str) -> float:
-    """A finite distance > 0 in metres (``--d-min``)."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0.0):
-        raise argparse.ArgumentTypeError(f"must be a distance > 0 in metres, got {text!r}")
-    return value
+_factor = _positive("a number > 0")
+_metres = _positive("a distance > 0 in metres")
+_seconds = _positive("a duration > 0 in seconds")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -551,6 +599,11 @@ def _parser() -> argparse.ArgumentParser:
                     help="every UAV's vehicle, for a BlueSky scenario: 'ideal' (default) or a shipped model")
     so.add_argument("--export-scn", type=Path, default=None, metavar="OUT.scn",
                     help="write the resolution as a BlueSky scenario: CRE lines, timed HDG and SPD commands")
+    so.add_argument("--time-limit", type=_seconds, default=None, metavar="S",
+                    help=f"start no NLP solve after S seconds: print the best answer so far (exit {EXIT_CUT_SHORT})")
+    so.add_argument("--qp-solver", default="osqp", metavar="NAME",
+                    help="the QP solver of --method sqp (any installed qpsolvers back-end; default osqp)")
+    so.add_argument("--quiet", action="store_true", help="no progress on standard error")
     so.set_defaults(run=_cmd_solve)
     ar = sub.add_parser("areas", help="draw the dangerous areas and bands of an encounter")
     ar.add_argument("file", type=Path)
@@ -593,6 +646,9 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:
         _quiet_stdout()
         return EXIT_BROKEN_PIPE
+    except KeyboardInterrupt:  # (outside a solve, which stops by itself: loading, building, drawing)
+        print(f"{parser.prog} {args.command}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except DeconflictError as exc:
         print(f"{parser.prog} {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -29,6 +29,7 @@ from .errors import InvalidInputError, InvalidTypeError
 from .dynamic_problem import ChoiceStart, DynamicModel, needs_dynamics
 from .dynamics import PASSIVE_FLOOR
 from .backends import BackendResult
+from .budget import Budget
 from .formulation import Parameters, SolveSetup, Structure, nlp_for, objective_scale, warm_choice
 from .options import Limits, Weights
 from .resolution import Alternative, Manoeuvre, PairSeparation, Resolution, SolverStats, speed_unchanged
@@ -385,8 +386,8 @@ def _resolution(problem, status, reason, k, speed, objective, stats, alternative
 
 
 def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: Weights | None = None,
-          limits: Limits | None = None, warm_start=None, qp_solver: str = "osqp", keep_choice: bool = False
-          ) -> Resolution:
+          limits: Limits | None = None, warm_start=None, qp_solver: str = "osqp", keep_choice: bool = False,
+          time_limit: float | None = None, progress=None, should_stop=None) -> Resolution:
     """Choose the coordinated manoeuvre of an encounter (instantaneous manoeuvres at t = 0).
 
     Parameters
@@ -411,6 +412,13 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
         passing sides, braking modes and exit timing) from its solution. It keeps the previous sides
         (no flip-flop between updates) and gives up the enumeration's guarantee of the best choice;
         when that one solve gives no checked optimum, the whole enumeration runs.
+    time_limit : float, optional
+        Seconds after which no further NLP solve starts: the best answer so far is returned with status
+        ``time_limit`` (:mod:`.budget`).
+    progress : callable, optional
+        ``(Progress) -> None``, told after each NLP solve (solves so far, best objective, elapsed time).
+    should_stop : callable, optional
+        ``() -> bool``, asked before each NLP solve; True returns the best answer so far as ``interrupted``.
 
     Returns
     -------
@@ -431,6 +439,7 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     for name, value, cls in (("weights", weights, Weights), ("limits", limits, Limits)):
         if not isinstance(value, cls):
             raise InvalidTypeError(f"{name} must be a {cls.__name__}, got {value!r}")
+    budget = Budget(time_limit, should_stop, progress)
     problem = Problem(encounter, weights, limits)
     n = len(problem.names)
     zero, speed0 = np.zeros(n), problem.speed0
@@ -460,8 +469,8 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     if keep_choice and "x" not in warm:
         raise InvalidInputError(f"keep_choice needs warm_start = an optimal Resolution, got {warm_start!r}")
     model = DynamicModel(problem, weights) if problem.dynamic else None
-    search = (_DynamicSearch(problem, nlp, _backend(method, qp_solver), warm, model) if model
-              else _Search(problem, nlp, _backend(method, qp_solver), warm))
+    search = (_DynamicSearch(problem, nlp, _backend(method, qp_solver), warm, budget, model) if model
+              else _Search(problem, nlp, _backend(method, qp_solver), warm, budget))
     guess = [guess_start(problem, warm_start)] if warm_start is not None else []
     best = search.replan(guess[0]) if keep_choice else None
     if best is None:
@@ -471,6 +480,8 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     tried, iterations, solve_time = search.tried, search.iterations, search.solve_time
     build_time = (build_time if built else 0.0) + (model.build_time if model else 0.0) + search.build_time
     stats = SolverStats(method.value, iterations, build_time, solve_time, len(tried))
+    if budget.stopped is not None:
+        return _cut_short(problem, search, best, stats, budget)
     if best is None and model and search.recovered is not None:
         return _recovery_resolution(problem, search.recovered, stats, tried)
     if best is None:
@@ -487,14 +498,31 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
             reason += " (recovery motion of the instantaneous model)"
         return _resolution(problem, status, reason, k, sp, float(nlp.objective(
             nlp.decision(wrap_pi(k - course0), sp), problem.parameters(tried[0].sides))), stats, tried)
+    return _answer_resolution(problem, search, best, stats)
+
+
+def _answer_resolution(problem: Problem, search: _Search, best: Answer, stats: SolverStats,
+                       status: Status = Status.OPTIMAL, reason: str = "") -> Resolution:
+    """The Resolution of the search's best answer, with its warm data (for re-planning)."""
     objective, motion, res, sides, setup = best.objective, best.motion, best.result, best.sides, best.setup
+    model = search.model if isinstance(search, _DynamicSearch) else None
     warm = {"key": (sides, setup.key), "lam_g": res.lam_g, "lam_x": res.lam_x, "hessian": res.hessian, "x": res.x,
             "sides": sides, "laws": setup.laws or None, "exit_lag": setup.key[-1] if model else 1.0, "p": setup.p}
     if model:
         motion["closest"] = model.closest(setup, motion)
-        return dynamic_resolution(problem, motion, objective, stats, tried, warm)
+        return dynamic_resolution(problem, motion, objective, stats, search.tried, warm, status, reason)
     k, sp = motion
-    return _resolution(problem, Status.OPTIMAL, "", k, sp, objective, stats, tried, warm)
+    return _resolution(problem, status, reason, k, sp, objective, stats, search.tried, warm)
+
+
+def _cut_short(problem: Problem, search: _Search, best: Answer | None, stats: SolverStats, budget: Budget) -> Resolution:
+    """The best answer so far of a search its budget ended, with the status that says why; the programme
+    when there is none yet."""
+    reason = budget.reason(len(search.tried))
+    if best is not None:
+        return _answer_resolution(problem, search, best, stats, budget.stopped, reason)
+    return _resolution(problem, budget.stopped, reason.split(":")[0] + ": no answer yet (the programme)",
+                       problem.course0, problem.speed0, 0.0, stats, search.tried)
 
 
 def _recovery_resolution(problem: Problem, recovered: Recovery, stats: SolverStats, tried) -> Resolution:
@@ -546,8 +574,8 @@ class _Search:
     (:meth:`read`).
     """
 
-    def __init__(self, problem: Problem, nlp, backend, warm: dict) -> None:
-        self.problem, self.nlp, self.backend, self.warm = problem, nlp, backend, warm
+    def __init__(self, problem: Problem, nlp, backend, warm: dict, budget: Budget) -> None:
+        self.problem, self.nlp, self.backend, self.warm, self.budget = problem, nlp, backend, warm, budget
         self.tried: list[Alternative] = []
         self.answers: list[Answer] = []
         self.boxes: list = []
@@ -569,7 +597,7 @@ class _Search:
                 first = starts[0]
                 self.attempt(f"{first.label}, worst pair forced to side {side}", first.theta, first.speed,
                              {**first.forced, worst: side}, False)
-        if not self.answers:
+        if not self.answers and not self.budget.exhausted():
             self.rescue(starts)
         return self.best()
 
@@ -608,7 +636,7 @@ class _Search:
         ``backend`` (default the method's) solves it.
         """
         problem = self.problem
-        if len(self.tried) >= self.limit:
+        if len(self.tried) >= self.limit or self.budget.exhausted():
             return
         sides = tuple(forced.get(q, side) for q, side in enumerate(problem.sides_at(theta, speed)))
         setup = self.prepare(theta, speed, sides, laws, exit_lag, self.warm if from_warm else previous)
@@ -641,6 +669,8 @@ class _Search:
         self.tried.append(Alternative(label, sides, res.objective, status))
         if status is Status.OPTIMAL:
             self.answers.append(Answer(res.objective, motion, res, sides, setup))
+        best = self.best()
+        self.budget.report(len(self.tried), None if best is None else best.objective, label)
 
     def prepare(self, theta, speed, sides, laws, exit_lag, previous=None) -> SolveSetup:
         """The NLP solve of a start; from ``previous`` (a Resolution's warm data) when it is of the
@@ -670,8 +700,8 @@ class _Search:
 class _DynamicSearch(_Search):
     """The same enumeration on the dynamic model (:mod:`.dynamic_problem`), plus the braking modes."""
 
-    def __init__(self, problem: Problem, nlp, backend, warm: dict, model: DynamicModel) -> None:
-        super().__init__(problem, nlp, backend, warm)
+    def __init__(self, problem: Problem, nlp, backend, warm: dict, budget: Budget, model: DynamicModel) -> None:
+        super().__init__(problem, nlp, backend, warm, budget)
         self.model = model
         self.recovered: Recovery | None = None
         """When no manoeuvre keeps the required distances: the largest share of them one kept (:meth:`continuation`)."""
@@ -745,9 +775,10 @@ class _DynamicSearch(_Search):
         or None with :attr:`recovered` set to the largest share kept (the manoeuvre the search found that
         keeps the most separation, flown by the vehicles' dynamics) when some share was kept."""
         lo, hi = 0.0, 1.0
-        for _ in range(RECOVERY_STEPS):
+        for _ in range(0 if self.budget.exhausted() else RECOVERY_STEPS):
             share = 0.5 * (lo + hi)
-            search = _DynamicSearch(self.problem, self.nlp, self.backend, {}, self.model.with_distances(share))
+            search = _DynamicSearch(self.problem, self.nlp, self.backend, {}, self.budget,
+                                    self.model.with_distances(share))
             prefix = f"recovery at {share:.4g} of the distances: "
             if self.recovered is not None:
                 search.around(self.recovered.answer, prefix + "from the last share's answer")

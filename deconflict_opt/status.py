@@ -23,6 +23,11 @@ class Status(str, Enum):
     """Limits or hazards leave no separation-keeping manoeuvre."""
     ITERATION_LIMIT = "iteration_limit"
     NUMERICAL_ERROR = "numerical_error"
+    TIME_LIMIT = "time_limit"
+    """The solve's time limit cut the search short: the manoeuvre is the best found so far, checked but not
+    proven the cheapest (none when no answer was found yet)."""
+    INTERRUPTED = "interrupted"
+    """A request to stop (Ctrl-C in the CLI) cut the search short: as :attr:`TIME_LIMIT`."""
 
     @property
     def solved(self) -> bool:

@@ -2,6 +2,7 @@
 
 import math
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -484,3 +485,47 @@ def test_a_scn_needs_d_min(tmp_path, capsys):
         main(["solve", str(path), "--d-min", "-1"])
     assert "--d-min: must be a distance > 0 in metres" in capsys.readouterr().err
     assert main(["solve", str(path), "--d-min", "100", "--method", "analytic"]) == 0
+
+
+# ------------------------------------------------------------ long solves: progress, time limit, Ctrl-C
+
+def _solve_child(tmp_path, *args: str) -> subprocess.Popen:
+    """``deconflict solve`` of the paper's Figure 9 (a dynamic solve of several seconds) in a child."""
+    import os
+
+    from signals import interruptible
+
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    return subprocess.Popen([sys.executable, "-m", "deconflict_opt.cli", "solve", str(EXAMPLES_DIR / "fig9.toml"),
+                             *args], cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=interruptible)
+
+
+def test_ctrl_c_ends_a_solve_with_its_best_answer_marked_interrupted(tmp_path):
+    child = _solve_child(tmp_path)
+    line = child.stderr.readline()  # the first progress line: the solve is past its first second
+    assert "NLP solves" in line, line
+    child.send_signal(signal.SIGINT)
+    out, err = child.communicate(timeout=300)
+    assert child.returncode == 130, err
+    assert "status interrupted: cut short by a request to stop" in out
+    assert "Traceback" not in err and "interrupted: finishing the NLP solve under way" in err
+
+
+def test_progress_is_reported_on_stderr_unless_quiet(tmp_path):
+    child = _solve_child(tmp_path, "--time-limit", "4")
+    out, err = child.communicate(timeout=300)
+    assert "NLP solves, best objective" in err
+    assert "status time_limit: cut short by the time limit of 4 s" in out or "status optimal" in out
+    assert child.returncode in (0, 1, 3)
+    quiet = _solve_child(tmp_path, "--time-limit", "2", "--quiet")
+    out, err = quiet.communicate(timeout=300)
+    assert "NLP solves" not in err
+
+
+@pytest.mark.parametrize("value", ["0", "-3", "soon", "inf"])
+def test_a_bad_time_limit_is_refused_before_solving(value, capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(["solve", str(EXAMPLES_DIR / "fig7.toml"), "--time-limit", value])
+    assert stop.value.code == 2
+    assert "--time-limit: must be a duration > 0 in seconds" in capsys.readouterr().err

@@ -23,6 +23,7 @@ import pytest
 
 from deconflict_opt.study import StudyError, load_results, load_study, run_study
 from deconflict_opt.study import engines
+from signals import interruptible
 from test_study import _files, _same_results, _truncate
 
 pd = pytest.importorskip("pandas")
@@ -78,12 +79,6 @@ class Ended:
     """From the fault to its end."""
 
 
-def _interruptible() -> None:
-    """Ctrl-C as a terminal gives it: a suite started in the background (``cmd &``, as some CI runners do)
-    has SIGINT ignored, and a child inherits that (Python then installs no handler of its own)."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
 class Cli:
     """``deconflict study`` in a subprocess (this interpreter, this environment: the same package)."""
 
@@ -91,7 +86,7 @@ class Cli:
         self.out = out
         self.proc = subprocess.Popen([sys.executable, "-m", "deconflict_opt.cli", "study", str(study_file),
                                       "--out", str(out), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                     text=True, preexec_fn=_interruptible)
+                                     text=True, preexec_fn=interruptible)
 
     def first_chunk(self, timeout: float = 120.0) -> None:
         """Wait until a chunk is saved (the workers are up and busy, most chunks still to go)."""
