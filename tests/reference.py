@@ -1,6 +1,6 @@
 """Brute-force references for the nearest-safe-manoeuvre functions.
 
-Written from the definitions only (DESIGN.md §2-§3), sharing no code with
+Written from the definitions only (docs/design.md), sharing no code with
 ``deconflict_opt.analytic``: closest approach from first principles, a dense
 grid over the decision box, then a local polish.
 

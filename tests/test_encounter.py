@@ -32,7 +32,7 @@ PAPER_ROUNDING_NMI = 0.005
 """The paper prints closest approaches to two decimals (0.42, 0.23 miles)."""
 
 DESIGN_ROUNDING_NMI = 0.0005
-"""DESIGN.md prints Figure 7's 'optimal' closest approach to three decimals (1.018 miles)."""
+"""docs/design.md gives Figure 7's 'optimal' closest approach to three decimals (1.018 miles)."""
 
 MIN_DISTANCE_FOR_BEARING = 1e-6
 """Below a micrometre the bearing recovered by atan2 from rounded positions is meaningless."""

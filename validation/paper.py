@@ -2,7 +2,7 @@
 
 ``python -m validation.paper`` prints a table: each numeric example of the paper
 (Figures 3-10 and their text) with the paper's value and ours, then each erratum
-(DESIGN.md §3) demonstrated: the printed form against the corrected one against
+(docs/design.md, "Errata of the source paper") demonstrated: the printed form against the corrected one against
 an independent reference (brute force over a grid, the closest-approach formula,
 or numerical integration of the braking ODE). Every row carries a pass/fail check;
 the test suite requires all of them to pass.
