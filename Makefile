@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: run test bench validate validate-quick clean
+.PHONY: run test test-fast bench validate validate-quick clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -16,7 +16,10 @@ run: $(STAMP)  ## the main job: solve the paper's three-UAV example with the opt
 	$(VENV)/bin/deconflict solve examples/three_uav.toml --plot figures
 
 test: $(STAMP)  ## the whole test suite, on every core (its dynamic solves take most of it)
-	PYTHONHASHSEED=0 $(PY) -m pytest -n auto --dist worksteal  # (one hash seed: every worker collects the same parametrised ids)
+	PYTHONHASHSEED=0 $(PY) -m pytest -n auto --dist worksteal --durations=20  # (one hash seed: every worker collects the same parametrised ids)
+
+test-fast: $(STAMP)  ## the loop while changing code: the suite without its slow campaigns (marked slow)
+	PYTHONHASHSEED=0 $(PY) -m pytest -n auto --dist worksteal -m "not slow"
 
 bench: $(STAMP)  ## the benchmarks; figures go to benchmarks/results/
 	$(PY) -m benchmarks.analytic

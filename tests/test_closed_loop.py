@@ -12,6 +12,8 @@ from deconflict_opt import UAV, Encounter, Status, Vehicle
 from deconflict_opt.closed_loop import ClosedLoopFlight, plan, simulate
 from deconflict_opt.errors import InvalidInputError, InvalidTypeError
 
+pytestmark = pytest.mark.slow  # (make test-fast leaves it out)
+
 TARGET = 1.0 - 1e-3
 """The issue's bound on the realised minimum separation over d_min."""
 

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # (make test-fast leaves it out)
+
 NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
 CELL_TIMEOUT = 900  # s: a dynamic solve of three UAVs takes up to a minute or two on a loaded machine
 """Seconds per cell: each notebook is meant to run in under a minute."""

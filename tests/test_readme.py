@@ -4,6 +4,10 @@ import re
 import warnings
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.slow  # (make test-fast leaves it out)
+
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 

@@ -26,6 +26,8 @@ from deconflict_opt.study import engines
 from signals import interruptible
 from test_study import _files, _same_results, _truncate
 
+pytestmark = pytest.mark.slow  # (make test-fast leaves it out)
+
 pd = pytest.importorskip("pandas")
 psutil = pytest.importorskip("psutil")  # a dependency of distributed: with the study extra
 

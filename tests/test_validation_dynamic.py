@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import pytest
+
 from deconflict_opt import Status, Vehicle, solve
 from validation import column, dynamic
+
+pytestmark = pytest.mark.slow  # (make test-fast leaves it out)
 
 
 def test_random_dynamic_encounters_pass_every_check():

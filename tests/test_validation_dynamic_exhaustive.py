@@ -14,6 +14,8 @@ from deconflict_opt.optimiser import Problem
 from validation import dynamic_exhaustive as ex
 from validation.dynamic_reference import case_encounter
 
+pytestmark = pytest.mark.slow  # (make test-fast leaves it out)
+
 SEEDS = (14, 20)
 """Two 'paper' UAVs, the first turn-only and the last non-cooperative (few combinations: quick)."""
 CHEAPER_TWO_CHANGES_AWAY = {36: 0.0158928699963, 58: 0.00747028125606}
@@ -50,7 +52,6 @@ def test_starts_lie_in_their_combination(seed):
                 assert (theta[i] < 0.0) == (interval[1] <= 0.0 and interval[0] < 0.0)  # the direction's sign
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("seed", SEEDS)
 def test_solve_is_no_dearer_than_the_exhaustive_reference(seed):
     for case in ex.run(seed, count=1):
@@ -58,7 +59,6 @@ def test_solve_is_no_dearer_than_the_exhaustive_reference(seed):
         assert case.passed, (case.method, case.solved, case.reference.best)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("seed", sorted(CHEAPER_TWO_CHANGES_AWAY))
 def test_solve_reaches_the_cheaper_combination_the_reference_found(seed):
     cases = ex.run(seed, count=1)

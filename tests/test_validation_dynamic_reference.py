@@ -6,6 +6,8 @@ import pytest
 
 from validation import dynamic_reference as ref
 
+pytestmark = pytest.mark.slow  # (make test-fast leaves it out)
+
 VARIANT_SEEDS = (2, 8, 14, 20)
 """Two 'paper' UAVs each (the quickest of the campaign's cases), one per permission variant: as generated,
 first UAV speed-only, first UAV turn-only, last UAV non-cooperative."""
@@ -22,7 +24,6 @@ def test_variants_restrict_the_permissions_by_block_of_seeds():
     assert kept.vehicle.name == "ideal" and (kept.can_turn, kept.can_change_speed) == (True, False)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("seed", SEEDS)
 def test_solve_is_no_dearer_than_the_reference(seed):
     for case in ref.run(seed, count=1):
