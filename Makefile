@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: run test test-fast bench validate validate-quick clean
+.PHONY: run test test-fast bench docs validate validate-quick clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -20,6 +20,9 @@ test: $(STAMP)  ## the whole test suite, on every core (its dynamic solves take 
 
 test-fast: $(STAMP)  ## the loop while changing code: the suite without its slow campaigns (marked slow)
 	PYTHONHASHSEED=0 $(PY) -m pytest -n auto --dist worksteal -m "not slow"
+
+docs: $(STAMP)  ## the generated pages of docs/: CLI reference, encounter format, the results' tables
+	$(PY) docs/generate.py
 
 bench: $(STAMP)  ## the benchmarks; figures go to benchmarks/results/
 	$(PY) -m benchmarks.analytic
