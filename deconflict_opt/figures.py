@@ -14,7 +14,8 @@ Plots use the paper's units: nautical miles (labelled "mi", as the paper does) a
 * :func:`bands_figure` — course and speed conflict bands of every UAV of an encounter;
 * :func:`areas_figure` — the four panels above for one pair (``deconflict areas``);
 * :func:`trajectories_figure`, :func:`separation_figure`, :func:`resolution_figure` — a resolution
-  flown, with the separation circles at each pair's closest approach, and separation against time.
+  flown, with the separation circles at each pair's closest approach, and separation against time
+  (over :func:`time_span`, which :mod:`deconflict_opt.animation` shows too).
 """
 
 from __future__ import annotations
@@ -343,11 +344,34 @@ def _close(res) -> tuple:
     return close_pairs(res.separations, res.encounter.d_min)
 
 
-def _times(res) -> np.ndarray:
-    """Times that cover the close pairs' closest approaches (every pair's when none is close: a pair of
-    nearly equal velocities far apart has its closest approach hours away)."""
+def time_span(res) -> float:
+    """The end (s) of the time a resolution's figures and animations show, from 0.
+
+    1.5 times the latest closest approach of the pairs that come within
+    :data:`~deconflict_opt.summary.CLOSE_FACTOR` ``d_min`` (of every pair when none does: a pair of nearly
+    equal velocities far apart has its closest approach hours away), plus the
+    :attr:`~deconflict_opt.resolution.Resolution.horizon` after which every UAV flies straight (the end of
+    the dynamic model's return legs; 0 for instantaneous manoeuvres); at least 1 s.
+    """
     end = max((s.time for s in _close(res) or res.separations), default=0.0) * 1.5 + res.horizon
-    return np.linspace(0.0, max(end, 1.0), 1500)
+    return max(end, 1.0)
+
+
+def _times(res, samples: int = 1500) -> np.ndarray:
+    """``samples`` times evenly over ``[0, time_span(res)]``."""
+    return np.linspace(0.0, time_span(res), samples)
+
+
+def _track_styles(res) -> list[dict]:
+    """The line style of every UAV's track: up to :data:`LEGEND_MAX` UAVs each its own colour (matplotlib's
+    cycle, left to the axes: ``color`` absent) and label; beyond, the UAVs that hold are grey and unlabelled
+    (``label`` ``"_nolegend_"``), only the manoeuvring ones keep theirs."""
+    from .summary import summarise
+
+    moving = set(summarise(res).manoeuvring)
+    crowd = len(res.encounter.uavs) > LEGEND_MAX
+    return [{"color": HOLDING, "lw": 0.6, "label": "_nolegend_"} if crowd and u.name not in moving
+            else {"label": u.name} for u in res.encounter.uavs]
 
 
 def draw_trajectories(ax, res, t: np.ndarray | None = None) -> None:
@@ -355,23 +379,20 @@ def draw_trajectories(ax, res, t: np.ndarray | None = None) -> None:
     every pair that comes within :data:`~deconflict_opt.summary.CLOSE_FACTOR` ``d_min`` at its closest
     approach. Up to :data:`LEGEND_MAX` UAVs each has its colour and legend entry; beyond, only the UAVs
     that manoeuvre do, those that hold are grey under one entry."""
-    from .summary import summarise
-
     enc = res.encounter
     t = _times(res) if t is None else t
     tr = res.trajectory(t)
-    moving = set(summarise(res).manoeuvring)
-    crowd = len(enc.uavs) > LEGEND_MAX
-    for i, u in enumerate(enc.uavs):
-        grey = crowd and u.name not in moving
-        style = {"color": HOLDING, "lw": 0.6, "label": "_nolegend_"} if grey else {"label": u.name}
+    styles = _track_styles(res)
+    for i, (u, style) in enumerate(zip(enc.uavs, styles)):
+        grey = style["label"] == "_nolegend_"
         line = ax.plot(tr.x[i] / NMI, tr.y[i] / NMI, **style)[0]
         ex, ey = u.velocity
         ax.plot([u.x / NMI, (u.x + ex * t[-1]) / NMI], [u.y / NMI, (u.y + ey * t[-1]) / NMI], ":",
                 color=line.get_color(), lw=0.8)
         ax.plot([u.x / NMI], [u.y / NMI], "o", color=line.get_color(), ms=4 if not grey else 2)
-    if crowd:
-        ax.plot([], [], color=HOLDING, lw=0.6, label=f"holding ({len(enc.uavs) - len(moving)} UAVs)")
+    holding = sum(style["label"] == "_nolegend_" for style in styles)
+    if holding:
+        ax.plot([], [], color=HOLDING, lw=0.6, label=f"holding ({holding} UAVs)")
     for s in _close(res):
         at = res.trajectory(s.time)
         a, b = enc.index(s.first), enc.index(s.second)
