@@ -23,7 +23,7 @@ _EXPORTS = {
     "ModelFileError": "errors",
     "analytic": None, "braking": None, "angles": None, "units": None, "dynamics": None, "simulation": None,
     "autopilot": None, "closed_loop": None,
-    "figures": None, "scenario": None,
+    "figures": None, "animation": None, "scenario": None,
 }
 
 __all__ = sorted(_EXPORTS)
