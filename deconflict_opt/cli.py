@@ -4,14 +4,17 @@
 the manoeuvre of every UAV, the separation of every pair and the status (``--json`` for machines,
 ``--plot`` for figures, latitudes and longitudes when the file gives geography); ``deconflict solve
 FILE.scn --d-min 50`` reads a BlueSky scenario instead, and ``--export-scn OUT.scn`` writes the
-resolution as one (:mod:`deconflict_opt.bluesky`); ``deconflict areas FILE.toml --plot FILE`` draws the dangerous areas and bands;
+resolution as one (:mod:`deconflict_opt.bluesky`); ``--animate OUT.gif`` (``.mp4``, ``.html``) writes the
+resolution as a moving picture (:mod:`deconflict_opt.animation`); ``deconflict areas FILE.toml --plot FILE``
+draws the dangerous areas and bands;
 ``deconflict study FILE.toml --out DIR`` a sensitivity study; ``deconflict example fig7`` the analytic
 report of one of the paper's encounters. (The validation campaigns are the repository's, not the
 installed package's: ``make validate``.)
 
 A ``--plot`` path with a suffix is a file in that format (``.png``, ``.svg``, ``.pdf``, ...), any figure
 of another kind written beside it with the kind added to its stem; a path without one is a folder of
-PNGs (:class:`deconflict_opt.figures.FigureTarget`). It is checked before anything is solved.
+PNGs (:class:`deconflict_opt.figures.FigureTarget`). It is checked before anything is solved, as the
+``--animate`` and ``--export-scn`` paths are.
 
 Exit codes: 0 solved (or nothing to do) and verified, 1 no verified manoeuvre, 2 bad input (the message,
 ``deconflict COMMAND: error: ...``, names the file, the field and the value), 141 when the reader of
@@ -380,6 +383,19 @@ def _figure_target(path: Path | None):
     return None if path is None else FigureTarget.check("--plot", path)
 
 
+def _animation_target(args) -> Path | None:
+    """The ``--animate`` file, refused before any solve if it cannot be written (None: no animation)."""
+    from .animation import check_target
+
+    if args.animate is None:
+        if args.frames is not None:
+            raise InvalidInputError("--frames is the number of frames of --animate, which is not given")
+        return None
+    if args.method == "analytic":
+        raise InvalidInputError("--animate draws the optimiser's resolution: not with --method analytic")
+    return check_target(args.animate, "--animate")
+
+
 def _load_scenario(args):
     """The encounter file, or the BlueSky scenario (``.scn``) with ``--d-min`` and ``--vehicle``."""
     if args.file.suffix.lower() == ".scn":
@@ -438,6 +454,7 @@ def _cmd_solve(args) -> int:
 
     scenario = _load_scenario(args)
     target = _figure_target(args.plot)
+    movie = _animation_target(args)
     export = _scn_target(args.export_scn)
     out = sys.stderr if args.json else sys.stdout
     if args.method == "analytic":
@@ -459,6 +476,12 @@ def _cmd_solve(args) -> int:
     if target is not None:
         for path in _plot_solve(res, target, scenario.name):
             print(f"wrote {path}", file=out)
+    if movie is not None:
+        from .animation import FRAMES, caption, save_animation
+
+        frames = FRAMES if args.frames is None else args.frames
+        print(f"wrote {save_animation(res, movie, frames=frames, title=f'{scenario.name}: {caption(res)}')}",
+              file=out)
     if export is not None:
         _export_scn(export, scenario, res.manoeuvres, res.status, out)
     if res.status is Status.INTERRUPTED:
@@ -575,6 +598,17 @@ _metres = _positive("a distance > 0 in metres")
 _seconds = _positive("a duration > 0 in seconds")
 
 
+def _frames(text: str) -> int:
+    """An argparse type: a number of frames, an integer >= 2."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 2:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 2, got {text!r}")
+    return value
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="deconflict", description=__doc__.splitlines()[0],
                                      epilog="encounter file schema: python -c 'import deconflict_opt.scenario as s; "
@@ -593,6 +627,10 @@ def _parser() -> argparse.ArgumentParser:
     so.add_argument("--plot", type=Path, default=None, metavar="FILE_OR_DIR",
                     help="a file with a suffix (.png, .svg, .pdf, ...: trajectories and separations) or a folder "
                          "(one PNG per figure, and the bands)")
+    so.add_argument("--animate", type=Path, default=None, metavar="OUT.gif",
+                    help="the resolution as a moving picture: .gif, .mp4 (needs ffmpeg) or .html (a player)")
+    so.add_argument("--frames", type=_frames, default=None, metavar="N",
+                    help="frames of --animate (default 100, at 10 per second)")
     so.add_argument("--d-min", type=_metres, default=None, metavar="METRES",
                     help="the permitted distance, for a BlueSky scenario (which carries none)")
     so.add_argument("--vehicle", default=None, metavar="NAME",

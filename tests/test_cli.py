@@ -294,6 +294,51 @@ def test_solve_plot_target_is_checked_before_the_solve(plot, message, tmp_path, 
     assert calls == [] and list(tmp_path.iterdir()) == []
 
 
+def test_solve_animate_writes_a_gif_and_says_so(tmp_path, capsys):
+    from PIL import Image
+
+    path = tmp_path / "fig7.gif"
+    assert main(["solve", str(EXAMPLES_DIR / "fig7.toml"), "--animate", str(path), "--frames", "3"]) == 0
+    assert capsys.readouterr().out.rstrip().endswith(f"wrote {path}")
+    with Image.open(path) as gif:
+        assert gif.n_frames == 3
+    # with --json the report is the JSON alone: the file written is said on standard error
+    html = tmp_path / "fig7.html"
+    assert main(["solve", str(EXAMPLES_DIR / "fig7.toml"), "--json", "--animate", str(html), "--frames", "2"]) == 0
+    out, err = capsys.readouterr()
+    assert f"wrote {html}" in err and f"wrote {html}" not in out
+    assert html.read_text(encoding="utf-8").count("data:image/png;base64") == 2
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--animate", "out.avi"], "--animate 'out.avi': unknown animation format '.avi'; expected one of .gif, .mp4, .html"),
+    (["--animate", "/proc/x.gif"], "--animate '/proc/x.gif': cannot write in the folder '/proc': "),
+    (["--animate", "out.mp4"], "--animate 'out.mp4': writing .mp4 needs ffmpeg, which is not on the PATH"),
+    (["--animate", "out.gif", "--method", "analytic"], "--animate draws the optimiser's resolution"),
+    (["--frames", "5"], "--frames is the number of frames of --animate, which is not given"),
+])
+def test_solve_animate_is_checked_before_the_solve(args, message, tmp_path, monkeypatch, capsys):
+    from matplotlib.animation import FFMpegWriter
+
+    import deconflict_opt.analytic
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(FFMpegWriter, "isAvailable", classmethod(lambda cls: False))  # (as on a machine without it)
+    monkeypatch.setattr(deconflict_opt.analytic, "resolve_analytic", lambda *a, **k: pytest.fail("solved"))
+    calls = _no_solve(monkeypatch)
+    assert main(["solve", str(EXAMPLES_DIR / "fig7.toml"), *args]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"deconflict solve: error: {message}"), err
+    assert calls == [] and list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("frames", ["1", "x", "2.5"])
+def test_solve_frames_must_be_an_integer_of_two_or_more(frames, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["solve", str(EXAMPLES_DIR / "fig7.toml"), "--animate", "a.gif", "--frames", frames])
+    assert exc.value.code == 2 and f"--frames: must be an integer >= 2, got {frames!r}" in capsys.readouterr().err
+
+
 def test_solve_plot_svg_is_one_svg_file(tmp_path, capsys):
     # a path with a suffix is a file in that format: it was a folder of PNGs named out.svg
     assert main(["solve", str(EXAMPLES_DIR / "fig8.toml"), "--plot", str(tmp_path / "out.svg")]) == 0
