@@ -380,9 +380,11 @@ def _resolution(problem, status, reason, k, speed, objective, stats, alternative
     zd, zt = problem.zone_clearances(k, speed)
     zones = tuple(PairSeparation(u.name, z.name, float(zd[i, j]), float(zt[i, j]))
                   for j, z in enumerate(problem.zones) for i, u in enumerate(enc.uavs))
-    return Resolution(status, reason, enc, tuple(manoeuvres), seps, {u.name: 0.0 for u in enc.uavs},
-                      float(objective), stats, tuple(alternatives), problem.speed_bounds,
-                      problem.limits.max_course_change_deg, zones, warm or {})
+    return Resolution(status=status, reason=reason, encounter=enc, manoeuvres=tuple(manoeuvres), separations=seps,
+                      time_loss={u.name: 0.0 for u in enc.uavs}, objective=float(objective), stats=stats,
+                      alternatives=tuple(alternatives), speed_bounds=problem.speed_bounds,
+                      max_course_change_deg=problem.limits.max_course_change_deg, zone_clearances=zones,
+                      warm=warm or {})
 
 
 def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: Weights | None = None,
@@ -560,10 +562,12 @@ def dynamic_resolution(problem, motion, objective, stats, alternatives, warm=Non
     rows = [PairSeparation(names[a], names[b] if b >= 0 else zone.name, float(d), float(t))
             for (a, b), zone, d, t in zip(problem.structure.rows, problem.row_zones, distance, when)]
     pairs = len(problem.structure.pairs)
-    return Resolution(status, reason, enc, tuple(manoeuvres), tuple(rows[:pairs]),
-                      dict(zip(names, motion["time_loss"].tolist())), float(objective), stats, tuple(alternatives),
-                      problem.speed_bounds, problem.limits.max_course_change_deg, tuple(rows[pairs:]), warm or {},
-                      dict(zip(names, motion["offset"].tolist())), True)
+    return Resolution(status=status, reason=reason, encounter=enc, manoeuvres=tuple(manoeuvres),
+                      separations=tuple(rows[:pairs]), time_loss=dict(zip(names, motion["time_loss"].tolist())),
+                      objective=float(objective), stats=stats, alternatives=tuple(alternatives),
+                      speed_bounds=problem.speed_bounds, max_course_change_deg=problem.limits.max_course_change_deg,
+                      zone_clearances=tuple(rows[pairs:]), warm=warm or {},
+                      offset=dict(zip(names, motion["offset"].tolist())), dynamic=True)
 
 
 class _Search:

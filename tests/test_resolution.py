@@ -15,9 +15,10 @@ def _held(enc: Encounter, changes: dict[str, float], max_change_deg: float = 180
     """A hand-made instantaneous Resolution: the named UAVs turn by the given degrees, the others hold."""
     manoeuvres = tuple(Manoeuvre(u.name, (u.course_deg + changes.get(u.name, 0.0)) % 360.0, u.speed, 0.0, 0.0,
                                  "none", math.inf, changes.get(u.name, 0.0)) for u in enc.uavs)
-    return Resolution(Status.OPTIMAL, "", enc, manoeuvres, (), {u.name: 0.0 for u in enc.uavs}, 0.0,
-                      SolverStats("ipopt", 0, 0.0, 0.0, 0), (), tuple((u.speed, u.speed) for u in enc.uavs),
-                      max_change_deg)
+    return Resolution(status=Status.OPTIMAL, reason="", encounter=enc, manoeuvres=manoeuvres, separations=(),
+                      time_loss={u.name: 0.0 for u in enc.uavs}, objective=0.0,
+                      stats=SolverStats("ipopt", 0, 0.0, 0.0, 0), alternatives=(),
+                      speed_bounds=tuple((u.speed, u.speed) for u in enc.uavs), max_course_change_deg=max_change_deg)
 
 
 def test_verify_checks_the_course_change_limit_of_every_uav():
