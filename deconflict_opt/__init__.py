@@ -15,7 +15,7 @@ _EXPORTS = {
     "Vehicle": "vehicle", "Braking": "vehicle", "Autopilot": "vehicle", "available_models": "vehicle",
     "simulate": "closed_loop", "plan": "closed_loop",
     "Status": "status",
-    "solve": "optimiser", "Method": "optimiser", "Weights": "options", "Limits": "options",
+    "solve": "optimiser", "Method": "optimiser", "Weights": "options", "Limits": "options", "SolverOptions": "options",
     "Resolution": "resolution", "Manoeuvre": "resolution",
     "NMI": "units", "KNOT": "units",
     "Scenario": "scenario", "load_encounter": "scenario", "load_scenario": "scenario",

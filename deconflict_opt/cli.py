@@ -451,6 +451,7 @@ def _analytic_manoeuvres(res, encounter) -> list:
 
 def _cmd_solve(args) -> int:
     from .optimiser import solve
+    from .options import SolverOptions
 
     scenario = _load_scenario(args)
     target = _figure_target(args.plot)
@@ -459,6 +460,10 @@ def _cmd_solve(args) -> int:
     out = sys.stderr if args.json else sys.stdout
     if args.method == "analytic":
         from .analytic import resolve_analytic
+
+        given = [flag for flag, value in (("--tol", args.tol), ("--max-iter", args.max_iter)) if value is not None]
+        if given:
+            raise InvalidInputError(f"{' and '.join(given)}: options of the NLP methods, not of --method analytic")
 
         res = resolve_analytic(scenario.encounter, scenario.limits)
         print(_json(_analytic_json(res, scenario.encounter, scenario.frame)) if args.json
@@ -469,7 +474,8 @@ def _cmd_solve(args) -> int:
     with _StopOnInterrupt() as interrupt:
         res = solve(scenario.encounter, method=args.method, weights=scenario.weights, limits=scenario.limits,
                     qp_solver=args.qp_solver, time_limit=args.time_limit, should_stop=interrupt.requested,
-                    progress=None if args.quiet else _ProgressLine())
+                    progress=None if args.quiet else _ProgressLine(),
+                    solver_options=SolverOptions(tol=args.tol, max_iter=args.max_iter))
     check = res.verify()
     print(_json(_solve_json(res, check, scenario.frame)) if args.json
           else _solve_report(scenario, res, check, args.pairs_within))
@@ -598,15 +604,21 @@ _metres = _positive("a distance > 0 in metres")
 _seconds = _positive("a duration > 0 in seconds")
 
 
-def _frames(text: str) -> int:
-    """An argparse type: a number of frames, an integer >= 2."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 2:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 2, got {text!r}")
-    return value
+def _integer(low: int):
+    """An argparse type: an integer >= ``low``."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = low - 1
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {low}, got {text!r}")
+        return value
+    return parse
+
+
+_frames = _integer(2)
+_iterations = _integer(1)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -641,6 +653,10 @@ def _parser() -> argparse.ArgumentParser:
                     help=f"start no NLP solve after S seconds: print the best answer so far (exit {EXIT_CUT_SHORT})")
     so.add_argument("--qp-solver", default="osqp", metavar="NAME",
                     help="the QP solver of --method sqp (any installed qpsolvers back-end; default osqp)")
+    so.add_argument("--tol", type=_factor, default=None, metavar="TOL",
+                    help="the NLP back-end's convergence tolerance (default: its own; SolverOptions.tol)")
+    so.add_argument("--max-iter", type=_iterations, default=None, metavar="N",
+                    help="iterations per NLP solve (default: the back-end's own; SolverOptions.max_iter)")
     so.add_argument("--quiet", action="store_true", help="no progress on standard error")
     so.set_defaults(run=_cmd_solve)
     ar = sub.add_parser("areas", help="draw the dangerous areas and bands of an encounter")

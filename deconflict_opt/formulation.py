@@ -26,6 +26,7 @@ import casadi as ca
 import numpy as np
 
 from . import nlp_cache
+from .options import OWN_RULES, SolverOptions
 
 
 class SeparationRows:
@@ -95,6 +96,9 @@ class SolveSetup:
     scale: np.ndarray | None = None
 
 
+IPOPT_DEFAULTS = SolverOptions(tol=1e-10, max_iter=200)
+SQPMETHOD_DEFAULTS = SolverOptions(tol=1e-12, max_iter=30)
+"""The back-ends' stopping rules where the user's :class:`.SolverOptions` leave them None."""
 OBJECTIVE_FLOOR = 1e-12
 """A start's objective below this many times the weights' size is not used to scale the NLP (the programme
 itself, f = 0): :func:`objective_scale`."""
@@ -322,51 +326,52 @@ class CompiledNLP:
         # common subexpressions eliminated: a few seconds once per structure, 25-50% off every evaluation
         return ca.Function(name, [e.x, e.p, *inputs], first + outputs, {"cse": True})
 
-    def ipopt(self, warm: bool, monotone: bool = False) -> ca.Function:
+    def ipopt(self, warm: bool, monotone: bool = False, options: SolverOptions = OWN_RULES) -> ca.Function:
         """IPOPT solver: cold, warm-started from previous multipliers, or cold with a small fixed
-        barrier (the back-end's second try when the adaptive barrier runs out of iterations).
+        barrier (the back-end's second try when the adaptive barrier runs out of iterations); built once
+        per kind and ``options`` in this process.
 
         The solvers are rebuilt in every process, not stored (:mod:`.nlp_cache`): a serialized nlpsol
         holds its derivative graphs too, and loading the 2-UAV dynamic IPOPT (29 MB) took 1.9 s against
         1.3-1.5 s to build it from the expressions; sqpmethod 1.7 against 1.1 s."""
-        if monotone:
-            return self._ipopt_monotone
-        return self._ipopt_warm if warm else self._ipopt_cold
+        kind = "ipopt_warm" if warm else "ipopt_monotone" if monotone else "ipopt"
+        return self._solver(kind, options, lambda: self._make_ipopt(kind, options.over(IPOPT_DEFAULTS)))
 
-    @_built_lazily()
-    def _ipopt_monotone(self) -> ca.Function:
-        return self._make_ipopt(False, {"ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-4})
-
-    def _make_ipopt(self, warm: bool, extra: dict | None = None) -> ca.Function:
+    def _make_ipopt(self, kind: str, options: SolverOptions) -> ca.Function:
         # no bound relaxation (IPOPT's default 1e-8 lets g <= 0 end slightly positive: a separation
         # deficit); tight constraint tolerance, since optima sit exactly on D_min = d_min
-        opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-10,
+        opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": options.tol,
                 "ipopt.constr_viol_tol": 1e-12, "ipopt.bound_relax_factor": 0.0,
-                "ipopt.max_iter": 200, "ipopt.mu_strategy": "adaptive", **(extra or {})}
-        if warm:  # (pushes of 1e-9 left a start at its own optimum, 1e-12 outside a constraint, no room inside:
-            # IPOPT called the paper vehicles' Figure 7 re-plan infeasible; 1e-6 re-converges)
+                "ipopt.max_iter": options.max_iter, "ipopt.mu_strategy": "adaptive"}
+        if kind == "ipopt_monotone":
+            opts.update({"ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-4})
+        if kind == "ipopt_warm":  # (pushes of 1e-9 left a start at its own optimum, 1e-12 outside a constraint, no
+            # room inside: IPOPT called the paper vehicles' Figure 7 re-plan infeasible; 1e-6 re-converges)
             opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
                          "ipopt.warm_start_mult_bound_push": 1e-6, "ipopt.mu_init": 1e-6})
-        return ca.nlpsol("ipopt_warm" if warm else "ipopt_monotone" if extra else "ipopt", "ipopt",
-                         self.expressions.nlpsol_problem(), opts)
+        return ca.nlpsol(kind, "ipopt", self.expressions.nlpsol_problem(), opts)
 
-    @_built_lazily(buffered=True)
-    def sqpmethod(self) -> ca.Function:
+    def sqpmethod(self, options: SolverOptions = OWN_RULES) -> Buffered:
         """CasADi's SQP with the active-set QP solver qrqp (quiet, tight tolerances), buffered: its inputs
         ``x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0`` all given, in that order."""
+        return self._solver("sqpmethod", options, lambda: Buffered(self._make_sqpmethod(options.over(SQPMETHOD_DEFAULTS))))
+
+    def _make_sqpmethod(self, options: SolverOptions) -> ca.Function:
         quiet = {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False}
         return ca.nlpsol("sqpmethod", "sqpmethod", self.expressions.nlpsol_problem(),
                          {"print_time": False, "qpsol": "qrqp", "qpsol_options": quiet, "print_iteration": False,
-                          "print_header": False, "print_status": False, "tol_pr": 1e-12, "tol_du": 1e-12,
-                          "max_iter": 30, "error_on_fail": False})
+                          "print_header": False, "print_status": False, "tol_pr": 1e-12, "tol_du": options.tol,
+                          "max_iter": options.max_iter, "error_on_fail": False})
 
-    @_built_lazily()
-    def _ipopt_cold(self) -> ca.Function:
-        return self._make_ipopt(False)
-
-    @_built_lazily()
-    def _ipopt_warm(self) -> ca.Function:
-        return self._make_ipopt(True)
+    def _solver(self, kind: str, options: SolverOptions, build):
+        """A solver built once per kind and options in this NLP (its build time counted in
+        :attr:`lazy_build_time`)."""
+        solvers = self.__dict__.setdefault("_solvers", {})
+        if (kind, options) not in solvers:
+            start = time.perf_counter()
+            solvers[kind, options] = build()
+            self.lazy_build_time += time.perf_counter() - start
+        return solvers[kind, options]
 
 
 class InstantaneousNLP(CompiledNLP):

@@ -31,7 +31,7 @@ from .dynamics import PASSIVE_FLOOR
 from .backends import BackendResult
 from .budget import Budget
 from .formulation import Parameters, SolveSetup, Structure, nlp_for, objective_scale, warm_choice
-from .options import Limits, Weights
+from .options import Limits, SolverOptions, Weights
 from .resolution import Alternative, Manoeuvre, PairSeparation, Resolution, SolverStats, speed_unchanged
 from .status import Status
 
@@ -389,7 +389,8 @@ def _resolution(problem, status, reason, k, speed, objective, stats, alternative
 
 def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: Weights | None = None,
           limits: Limits | None = None, warm_start=None, qp_solver: str = "osqp", keep_choice: bool = False,
-          time_limit: float | None = None, progress=None, should_stop=None) -> Resolution:
+          time_limit: float | None = None, progress=None, should_stop=None,
+          solver_options: SolverOptions | None = None) -> Resolution:
     """Choose the coordinated manoeuvre of an encounter (instantaneous manoeuvres at t = 0).
 
     Parameters
@@ -421,6 +422,8 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
         ``(Progress) -> None``, told after each NLP solve (solves so far, best objective, elapsed time).
     should_stop : callable, optional
         ``() -> bool``, asked before each NLP solve; True returns the best answer so far as ``interrupted``.
+    solver_options : SolverOptions, optional
+        The back-end's tolerance and iteration limit per NLP solve (default: its own, tight ones).
 
     Returns
     -------
@@ -438,7 +441,9 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
         warm_start = _checks.motions("warm_start", warm_start, encounter.names)
     weights = Weights() if weights is None else weights
     limits = Limits() if limits is None else limits
-    for name, value, cls in (("weights", weights, Weights), ("limits", limits, Limits)):
+    solver_options = SolverOptions() if solver_options is None else solver_options
+    for name, value, cls in (("weights", weights, Weights), ("limits", limits, Limits),
+                             ("solver_options", solver_options, SolverOptions)):
         if not isinstance(value, cls):
             raise InvalidTypeError(f"{name} must be a {cls.__name__}, got {value!r}")
     budget = Budget(time_limit, should_stop, progress)
@@ -471,8 +476,9 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     if keep_choice and "x" not in warm:
         raise InvalidInputError(f"keep_choice needs warm_start = an optimal Resolution, got {warm_start!r}")
     model = DynamicModel(problem, weights) if problem.dynamic else None
-    search = (_DynamicSearch(problem, nlp, _backend(method, qp_solver), warm, budget, model) if model
-              else _Search(problem, nlp, _backend(method, qp_solver), warm, budget))
+    backend = _backend(method, qp_solver, solver_options)
+    search = (_DynamicSearch(problem, nlp, backend, warm, budget, model) if model
+              else _Search(problem, nlp, backend, warm, budget))
     guess = [guess_start(problem, warm_start)] if warm_start is not None else []
     best = search.replan(guess[0]) if keep_choice else None
     if best is None:
@@ -491,6 +497,8 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
         status = Status.NUMERICAL_ERROR if problem.separated(k, sp) else Status.INFEASIBLE
         if status is Status.NUMERICAL_ERROR:
             reason = "a separated manoeuvre exists (returned) but no NLP solve converged from it"
+            if tried and all(a.status is Status.ITERATION_LIMIT for a in tried):
+                status, reason = Status.ITERATION_LIMIT, f"every NLP solve ({len(tried)}) reached its iteration limit; {reason}"
         failures = {a.status for a in tried} - {Status.INFEASIBLE}
         if model and failures:  # the dynamic NLPs failed to converge: say so, not that none exists
             status = Status.ITERATION_LIMIT if Status.ITERATION_LIMIT in failures else Status.NUMERICAL_ERROR
@@ -967,12 +975,12 @@ def _recovery(problem: Problem, nlp, boxes) -> tuple[np.ndarray, np.ndarray, str
                    f"{value * required:.6g} m (required {required:.6g} m) between {names[a]} and {other}{limits}")
 
 
-def _backend(method: Method, qp_solver: str):
+def _backend(method: Method, qp_solver: str, options: SolverOptions):
     """``(nlp, x0, p, lbx, ubx, ubg, lam_g0, lam_x0, hessian0=None) -> BackendResult`` of a method
     (a previous Hessian serves the SQP method only: the others build theirs)."""
     if method is Method.IPOPT:
         from .backends import ipopt
-        return lambda *args, hessian0=None: ipopt.solve(*args)
+        return lambda *args, hessian0=None: ipopt.solve(*args, options=options)
     if method is Method.SQPMETHOD:
         from .backends import ipopt, sqpmethod
 
@@ -980,14 +988,14 @@ def _backend(method: Method, qp_solver: str):
             """sqpmethod first; IPOPT from the same start where it fails (its qrqp is less robust),
             and straight away for larger problems, where its dense QPs lose to IPOPT."""
             if args[1].size > SQPMETHOD_MAX_VARS:
-                return ipopt.solve(*args)
-            first = sqpmethod.solve(*args)
+                return ipopt.solve(*args, options=options)
+            first = sqpmethod.solve(*args, options=options)
             if first.status is Status.OPTIMAL:
                 return first
-            second = ipopt.solve(*args)
+            second = ipopt.solve(*args, options=options)
             return dataclasses.replace(second, iterations=first.iterations + second.iterations,
                                        solve_time=first.solve_time + second.solve_time,
                                        reason=f"sqpmethod: {first.reason}; ipopt: {second.reason}")
         return fast_then_robust
     from .backends import sqp
-    return lambda *args, hessian0=None: sqp.solve(*args, qp_solver=qp_solver, hessian0=hessian0)
+    return lambda *args, hessian0=None: sqp.solve(*args, qp_solver=qp_solver, hessian0=hessian0, options=options)

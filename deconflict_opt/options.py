@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from numbers import Integral
 from types import MappingProxyType
 
 from . import _checks
@@ -95,3 +96,43 @@ class Limits:
     def max_course_change(self) -> float:
         """In radians."""
         return math.radians(self.max_course_change_deg)
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Stopping rules of the NLP back-end, for each solve of the search (None: the back-end's own).
+
+    The constraints' tolerance is not among them: a separation must hold to the model's check whatever
+    the user asks, so only how exactly the optimum is located and how long a solve may run are theirs.
+
+    Attributes
+    ----------
+    tol : float or None
+        Convergence tolerance (> 0): IPOPT's ``tol`` (default 1e-10), the SQP's step tolerance relative
+        to 1 + |x| (default 1e-10), sqpmethod's stationarity tolerance ``tol_du`` (default 1e-12).
+    max_iter : int or None
+        Iterations per NLP solve (>= 1; defaults: IPOPT 200, SQP 300, sqpmethod 30). A solve that
+        reaches it ends ``iteration_limit``, and the search goes on from its other starts.
+    """
+
+    tol: float | None = None
+    max_iter: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.tol is not None:
+            object.__setattr__(self, "tol", _checks.positive("SolverOptions.tol", self.tol))
+        if self.max_iter is not None:
+            if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, Integral):
+                raise InvalidTypeError(f"SolverOptions.max_iter must be an integer, got {self.max_iter!r}")
+            if self.max_iter < 1:
+                raise InvalidInputError(f"SolverOptions.max_iter must be >= 1, got {self.max_iter!r}")
+            object.__setattr__(self, "max_iter", int(self.max_iter))
+
+    def over(self, defaults: SolverOptions) -> SolverOptions:
+        """These options over a back-end's ``defaults`` (the fields left None take theirs)."""
+        return SolverOptions(defaults.tol if self.tol is None else self.tol,
+                             defaults.max_iter if self.max_iter is None else self.max_iter)
+
+
+OWN_RULES = SolverOptions()
+"""No option set: every back-end's own stopping rules."""

@@ -9,7 +9,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from deconflict_opt.backends import ipopt, slsqp, sqp
+from deconflict_opt import InvalidInputError, InvalidTypeError, SolverOptions
+from deconflict_opt.backends import ipopt, slsqp, sqp, sqpmethod
 from deconflict_opt.formulation import CompiledNLP
 from deconflict_opt.status import Status
 
@@ -59,6 +60,9 @@ def _hs43() -> Known:  # (Rosen-Suzuki)
 
 PROBLEMS = [_hs21(), _hs35(), _hs43()]
 BACKENDS = {"ipopt": ipopt.solve, "sqp": lambda *a: sqp.solve(*a, qp_solver="daqp"), "slsqp": slsqp.solve}
+WITH_OPTIONS = {"ipopt": ipopt.solve, "sqp": lambda *a, options: sqp.solve(*a, qp_solver="daqp", options=options),
+                "sqpmethod": sqpmethod.solve}
+"""The back-ends of the user's methods, which take :class:`SolverOptions`."""
 
 
 @pytest.mark.parametrize("backend", sorted(BACKENDS))
@@ -78,3 +82,40 @@ def test_slsqp_reports_a_failure_as_a_status_not_an_exception():
     res = slsqp.solve(nlp, np.array([0.0]), np.array([1.0]), np.array([-10.0]), np.array([10.0]), 0.0)
     assert res.status is not Status.OPTIMAL
     assert res.reason
+
+
+def _solved(known: Known, backend: str, options: SolverOptions):
+    return WITH_OPTIONS[backend](known.nlp, np.array(known.x0, float), np.array([1.0]), np.array(known.lbx, float),
+                                 np.array(known.ubx, float), 0.0, None, None, options=options)
+
+
+@pytest.mark.parametrize("backend", sorted(WITH_OPTIONS))
+def test_max_iter_reaches_the_solver(backend):
+    known = PROBLEMS[2]
+    full = _solved(known, backend, SolverOptions())
+    assert full.status is Status.OPTIMAL and full.iterations > 2, full.reason
+    cut = _solved(known, backend, SolverOptions(max_iter=2))
+    assert cut.status is Status.ITERATION_LIMIT, cut.reason
+    assert cut.iterations == 2 * (2 if backend == "ipopt" else 1)  # (IPOPT tries a fixed barrier after the limit)
+
+
+@pytest.mark.parametrize("backend", sorted(WITH_OPTIONS))
+def test_a_looser_tolerance_stops_no_later_near_the_optimum(backend):
+    known = PROBLEMS[2]  # (converging superlinearly, they stop at the same iterate: fewer iterations in test_optimiser)
+    tight, loose = (_solved(known, backend, SolverOptions(tol=tol)) for tol in (None, 1e-3))
+    assert tight.status is loose.status is Status.OPTIMAL
+    assert loose.iterations <= tight.iterations
+    assert loose.objective == pytest.approx(known.f_star, rel=1e-3)
+
+
+@pytest.mark.parametrize(("fields", "error", "words"), [
+    ({"tol": 0.0}, InvalidInputError, "SolverOptions.tol must be > 0, got 0.0"),
+    ({"tol": float("nan")}, InvalidInputError, "SolverOptions.tol must be finite"),
+    ({"tol": "1e-6"}, InvalidTypeError, "SolverOptions.tol must be a real number"),
+    ({"max_iter": 0}, InvalidInputError, "SolverOptions.max_iter must be >= 1, got 0"),
+    ({"max_iter": 2.5}, InvalidTypeError, "SolverOptions.max_iter must be an integer, got 2.5"),
+    ({"max_iter": True}, InvalidTypeError, "SolverOptions.max_iter must be an integer, got True"),
+])
+def test_bad_solver_options_name_the_field(fields, error, words):
+    with pytest.raises(error, match=words.replace(".", r"\.").replace("(", r"\(")):
+        SolverOptions(**fields)

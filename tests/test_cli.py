@@ -574,3 +574,27 @@ def test_a_bad_time_limit_is_refused_before_solving(value, capsys):
         main(["solve", str(EXAMPLES_DIR / "fig7.toml"), "--time-limit", value])
     assert stop.value.code == 2
     assert "--time-limit: must be a duration > 0 in seconds" in capsys.readouterr().err
+
+
+def test_tol_and_max_iter_reach_the_solver(capsys):
+    fig7 = str(EXAMPLES_DIR / "fig7.toml")
+    assert main(["solve", fig7, "--tol", "1e-3", "--quiet"]) == 0
+    assert "status optimal" in capsys.readouterr().out
+    assert main(["solve", fig7, "--max-iter", "1", "--quiet"]) == 1
+    assert "status iteration_limit: every NLP solve" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(("flag", "value", "words"), [
+    ("--tol", "0", "--tol: must be a number > 0, got '0'"), ("--tol", "nan", "--tol: must be a number > 0"),
+    ("--max-iter", "0", "--max-iter: must be an integer >= 1, got '0'"),
+    ("--max-iter", "2.5", "--max-iter: must be an integer >= 1, got '2.5'")])
+def test_bad_solver_options_are_refused_before_solving(flag, value, words, capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(["solve", str(EXAMPLES_DIR / "fig7.toml"), flag, value])
+    assert stop.value.code == 2
+    assert words in capsys.readouterr().err
+
+
+def test_solver_options_are_refused_with_the_analytic_method(capsys):
+    assert main(["solve", str(EXAMPLES_DIR / "fig7.toml"), "--method", "analytic", "--max-iter", "5"]) == 2
+    assert "--max-iter: options of the NLP methods, not of --method analytic" in capsys.readouterr().err

@@ -3,14 +3,15 @@
 import dataclasses
 import math
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from deconflict_opt import (UAV, CourseSector, Encounter, KeepOutZone, InvalidInputError, InvalidTypeError, Limits, Pair, Status, Vehicle,
-                            Weights, solve)
+from deconflict_opt import (UAV, CourseSector, Encounter, KeepOutZone, InvalidInputError, InvalidTypeError, Limits, Pair,
+                            SolverOptions, Status, Vehicle, Weights, load_encounter, solve)
 from deconflict_opt.analytic import nearest_safe_course_speed, nearest_safe_courses, nearest_safe_speeds
 from deconflict_opt.angles import wrap_pm180_deg
 from deconflict_opt.units import KNOT, NMI
@@ -25,6 +26,7 @@ COST_RTOL = 1e-6         # IPOPT against SQP, and against the analytic cost
 TIE_RTOL = 1e-4          # two passing sides this close in cost: the point may be either
 IDEAL = Vehicle.ideal()
 PAIRS = random_pairs(31, 200)
+EXAMPLES_DIR = Path(__file__).resolve().parents[1] / "examples"
 
 
 def _encounter(pair, turn=(True, True), speed=(True, True)):
@@ -181,6 +183,21 @@ def test_bad_arguments_are_refused():
         solve(PAIRS[0])
     with pytest.raises(InvalidInputError, match="max_course_change_deg"):
         Limits(max_course_change_deg=200)
+
+
+@pytest.mark.parametrize("method", ["ipopt", "sqp", "sqpmethod"])
+def test_solver_options_reach_every_method(method):
+    enc = load_encounter(EXAMPLES_DIR / "fig7.toml")
+    tight = solve(enc, method=method)
+    loose = solve(enc, method=method, solver_options=SolverOptions(tol=1e-3))
+    assert tight.status is loose.status is Status.OPTIMAL
+    assert loose.stats.iterations < tight.stats.iterations
+    assert loose.objective == pytest.approx(tight.objective, rel=1e-3) and loose.verify().ok
+    cut = solve(enc, method=method, solver_options=SolverOptions(max_iter=1))
+    assert cut.status is Status.ITERATION_LIMIT, cut.reason
+    assert "iteration limit" in cut.reason and cut.verify().ok  # (the separated start it could not improve)
+    with pytest.raises(InvalidTypeError, match="solver_options must be a SolverOptions"):
+        solve(_no_conflict(), method=method, solver_options={"tol": 1e-3})
 
 
 def _no_conflict():

@@ -8,6 +8,7 @@ import time
 import numpy as np
 
 from ..formulation import InstantaneousNLP
+from ..options import OWN_RULES, SolverOptions
 from ..status import Status
 from . import BackendResult
 
@@ -21,20 +22,21 @@ STATUS = {
 """IPOPT return status -> library status; anything else is a numerical error."""
 
 
-def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None) -> BackendResult:
+def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
+          options: SolverOptions = OWN_RULES) -> BackendResult:
     """One IPOPT solve of ``min f(x, p) s.t. g(x, p) <= ubg, lbx <= x <= ubx``.
 
     A warm start (multipliers given) that does not end optimal is tried again cold from x0: at a
     previous optimum a hair outside a constraint, the warm barrier can call the problem infeasible
     where the cold one converges at once. When the adaptive barrier runs out of iterations, a last
-    try from x0 with a small fixed (monotone) barrier."""
+    try from x0 with a small fixed (monotone) barrier. ``options``: IPOPT's tolerance and iteration limit, when not its defaults."""
     tries: dict[str, BackendResult] = {}
     if lam_g0 is not None and lam_x0 is not None:
-        tries["warm start"] = _run(nlp.ipopt(True), nlp, x0, p, lbx, ubx, ubg, lam_g0, lam_x0)
+        tries["warm start"] = _run(nlp.ipopt(True, options=options), nlp, x0, p, lbx, ubx, ubg, lam_g0, lam_x0)
     if not tries or tries["warm start"].status is not Status.OPTIMAL:
-        tries["adaptive barrier"] = _run(nlp.ipopt(False), nlp, x0, p, lbx, ubx, ubg, None, None)
+        tries["adaptive barrier"] = _run(nlp.ipopt(False, options=options), nlp, x0, p, lbx, ubx, ubg, None, None)
         if tries["adaptive barrier"].status is Status.ITERATION_LIMIT:
-            tries["monotone"] = _run(nlp.ipopt(False, monotone=True), nlp, x0, p, lbx, ubx, ubg, None, None)
+            tries["monotone"] = _run(nlp.ipopt(False, monotone=True, options=options), nlp, x0, p, lbx, ubx, ubg, None, None)
     return _combined(tries)
 
 

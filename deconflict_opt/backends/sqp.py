@@ -41,6 +41,7 @@ from scipy.linalg import null_space
 from .. import _checks
 from ..errors import DeconflictError, InvalidInputError
 from ..formulation import InstantaneousNLP
+from ..options import OWN_RULES, SolverOptions
 from ..status import Status
 from . import BackendResult
 
@@ -75,6 +76,8 @@ ELASTIC_CURVATURE = 1e-6  # of the slacks in the elastic QP, which keeps it stri
 ELASTIC_PATIENCE = 5      # elastic steps in a row before the choice of sides is declared infeasible
 MAX_SOC = 4               # second-order corrections per iteration (IPOPT's max_soc) ...
 KAPPA_SOC = 0.99          # ... each to cut the constraint violation at least by this factor (IPOPT's kappa_soc)
+DEFAULTS = SolverOptions(tol=STEP_TOL, max_iter=MAX_ITER)
+"""The stopping rules where the user's :class:`.SolverOptions` leave them None."""
 QP_OPTIONS = {"osqp": dict(eps_abs=1e-10, eps_rel=1e-10, polishing=True, max_iter=4000, verbose=False),
               "daqp": dict(primal_tol=1e-12)}
 """Tight tolerances: OSQP's (ADMM) defaults (1e-3) would stall the outer iteration, and daqp's primal
@@ -387,9 +390,10 @@ def _violation(g, ubg) -> float:
 
 
 def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None, qp_solver: str = "osqp",
-          hessian0: np.ndarray | None = None) -> BackendResult:
+          hessian0: np.ndarray | None = None, options: SolverOptions = OWN_RULES) -> BackendResult:
     """SQP solve of ``min f(x, p) s.t. g(x, p) <= ubg, lbx <= x <= ubx``; ``hessian0`` (a previous
-    result's, at a nearby solution) makes the first iteration a chord step.
+    result's, at a nearby solution) makes the first iteration a chord step; ``options``: the step
+    tolerance and the iteration limit, when not :data:`DEFAULTS`.
 
     A small full step before a chord step is taken at once and its merit checked with the next
     evaluation, which gives f and g anyway; where it fails, the line search runs from the step's
@@ -402,8 +406,9 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
         run.dual = np.concatenate([np.zeros(x.size) if lam_x0 is None else np.asarray(lam_x0, dtype=float), lam])
     elastic_run, point, unchecked, last_size, escapes = 0, None, None, np.inf, 0
     saddle = None  # (x, f, g, multipliers, QP multipliers, H) of the last KKT point left along negative curvature
-    status, reason, it = Status.ITERATION_LIMIT, f"no convergence in {MAX_ITER} iterations", MAX_ITER
-    for k in range(MAX_ITER):
+    rules = options.over(DEFAULTS)
+    status, reason, it = Status.ITERATION_LIMIT, f"no convergence in {rules.max_iter} iterations", rules.max_iter
+    for k in range(rules.max_iter):
         if k == AUGMENT_AFTER:
             run.augment, run.chord = True, False  # (an unchecked chord step is still checked below)
         point = run.evaluate(x, lam)
@@ -434,7 +439,7 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
         violation = point.worst
         size = float(np.abs(d).max(initial=0.0)) / (1.0 + float(np.abs(x).max(initial=0.0)))
         flat = abs(float(point.grad @ d)) <= DECREASE_TOL * (1.0 + abs(point.f))  # nothing left to gain
-        if (size <= STEP_TOL or flat) and violation <= FEAS_TOL:
+        if (size <= rules.tol or flat) and violation <= FEAS_TOL:
             lam = lam_qp  # (a zero step is a KKT point whatever the Hessian: a chord step may decide it)
             escape = run.negative_curvature(point, lam) if escapes < MAX_ESCAPES else None
             if escape is None or (saddle is not None and point.f >= saddle[1]):

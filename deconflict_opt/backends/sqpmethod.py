@@ -13,6 +13,7 @@ import time
 import numpy as np
 
 from ..formulation import InstantaneousNLP
+from ..options import OWN_RULES, SolverOptions
 from ..status import Status
 from . import BackendResult
 
@@ -26,9 +27,10 @@ KKT_TOL = 1e-8    # stationarity residual, relative to 1 + |∇f|
 FEAS_TOL = 1e-9   # constraint violation, m/s
 
 
-def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None) -> BackendResult:
+def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
+          options: SolverOptions = OWN_RULES) -> BackendResult:
     """One ``sqpmethod`` solve of ``min f(x, p) s.t. g(x, p) <= ubg, lbx <= x <= ubx``."""
-    solver = nlp.sqpmethod
+    solver = nlp.sqpmethod(options)
     t = time.perf_counter()
     try:
         x, f, _, lam_x, lam_g, _ = solver(x0, p, lbx, ubx, -np.inf, ubg, 0.0 if lam_x0 is None else lam_x0,
