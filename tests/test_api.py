@@ -53,3 +53,14 @@ def test_lint_finds_no_real_errors():
     out = subprocess.run([ruff, "check", "deconflict_opt", "validation", "benchmarks", "tests"], cwd=root,
                          capture_output=True, text=True)
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_a_warning_from_the_library_fails_the_tests():
+    # (pyproject's filterwarnings: what the library warns about is a defect, not noise; others' warnings pass)
+    import warnings
+
+    with pytest.raises(UserWarning, match="from the library"):
+        warnings.warn_explicit("from the library", UserWarning, "optimiser.py", 1, module="deconflict_opt.optimiser")
+    with warnings.catch_warnings(record=True) as seen:  # (the configured filters kept, not reset)
+        warnings.warn_explicit("from elsewhere", UserWarning, "other.py", 1, module="somebody_else")
+    assert [str(w.message) for w in seen] == ["from elsewhere"]
