@@ -13,7 +13,7 @@ __version__ = "0.1.0"
 _EXPORTS = {
     "Pair": "encounter", "UAV": "encounter", "Encounter": "encounter", "CourseSector": "encounter", "KeepOutZone": "encounter",
     "Vehicle": "vehicle", "Braking": "vehicle", "Autopilot": "vehicle", "available_models": "vehicle",
-    "simulate": "closed_loop", "plan": "closed_loop",
+    "simulate": "flight.closed_loop", "plan": "flight.closed_loop",
     "Status": "status",
     "solve": "optimiser", "Method": "optimiser", "Weights": "options", "Limits": "options",
     "Resolution": "resolution", "Manoeuvre": "resolution",
@@ -21,19 +21,23 @@ _EXPORTS = {
     "Scenario": "scenario", "load_encounter": "scenario", "load_scenario": "scenario",
     "DeconflictError": "errors", "InvalidInputError": "errors", "InvalidTypeError": "errors",
     "ModelFileError": "errors",
-    "analytic": None, "braking": None, "angles": None, "units": None, "dynamics": None, "simulation": None,
-    "autopilot": None, "closed_loop": None,
-    "figures": None, "animation": None, "scenario": None,
 }
+_MODULES = {
+    "analytic": "analytic", "braking": "braking", "angles": "angles", "units": "units", "dynamics": "dynamics",
+    "simulation": "simulation", "flight": "flight", "autopilot": "flight.autopilot",
+    "closed_loop": "flight.closed_loop", "figures": "figures", "animation": "animation", "scenario": "scenario",
+}
+"""Modules exported by name (the flight-control ones live in :mod:`.flight`)."""
 
-__all__ = sorted(_EXPORTS)
+__all__ = sorted({*_EXPORTS, *_MODULES})
 
 
 def __getattr__(name: str):
+    if name in _MODULES:
+        return importlib.import_module(f".{_MODULES[name]}", __name__)
     if name not in _EXPORTS:
         raise AttributeError(f"module 'deconflict_opt' has no attribute {name!r}")
-    module = importlib.import_module(f".{_EXPORTS[name] or name}", __name__)
-    return module if _EXPORTS[name] is None else getattr(module, name)
+    return getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
 
 
 def __dir__() -> list[str]:

@@ -11,7 +11,7 @@ with its value, its unit and where it comes from::
     [parameters]
     max_speed = { value = 12.0, unit = "m/s", source = "..." }
 
-    [autopilot]   # optional: what the closed loop (deconflict_opt.autopilot) needs beyond [parameters]
+    [autopilot]   # optional: what the closed loop (deconflict_opt.flight.autopilot) needs beyond [parameters]
     thrust_lag = { value = 1.0, unit = "s", source = "..." }
 
 Units are converted to SI on loading; an unknown unit, a missing parameter,
@@ -58,7 +58,7 @@ class Braking:
 
 @dataclass(frozen=True)
 class Autopilot:
-    """Parameters of the flight-control loops (:mod:`deconflict_opt.autopilot`) beyond the vehicle's.
+    """Parameters of the flight-control loops (:mod:`deconflict_opt.flight.autopilot`) beyond the vehicle's.
 
     The turn-rate lag (``Vehicle.turn_lag``) and limit, and the braking plant (``Vehicle.braking``), are
     the vehicle's own: the optimiser and the autopilot read the same numbers.
@@ -76,7 +76,7 @@ class Autopilot:
     design_step : float
         Size in m of the track-offset step (across and along track) the design is checked on.
     planning_margin : float
-        Metres added per UAV to ``d_min`` by :func:`deconflict_opt.closed_loop.plan` (the measured drift
+        Metres added per UAV to ``d_min`` by :func:`deconflict_opt.flight.closed_loop.plan` (the measured drift
         of the closed loop from the optimiser's model, with a safety factor).
     """
 
@@ -120,7 +120,7 @@ class Vehicle:
         instantaneous.
     autopilot : Autopilot or None
         Flight-control parameters; needed to fly a manoeuvre in closed loop
-        (:func:`deconflict_opt.closed_loop.simulate`).
+        (:func:`deconflict_opt.flight.closed_loop.simulate`).
     """
 
     name: str

@@ -1,4 +1,4 @@
-"""Autopilot models and design (deconflict_opt.autopilot) and the [autopilot] section of the model files."""
+"""Autopilot models and design (deconflict_opt.flight.autopilot) and the [autopilot] section of the model files."""
 
 from __future__ import annotations
 
@@ -8,7 +8,8 @@ import control
 import numpy as np
 import pytest
 
-from deconflict_opt import Vehicle, autopilot
+from deconflict_opt import Vehicle
+from deconflict_opt.flight import autopilot
 from deconflict_opt.braking import active
 from deconflict_opt.errors import InvalidInputError, InvalidTypeError, ModelFileError
 from deconflict_opt.units import G0

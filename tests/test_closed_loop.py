@@ -1,4 +1,4 @@
-"""Closed-loop flight of planned manoeuvres (deconflict_opt.closed_loop)."""
+"""Closed-loop flight of planned manoeuvres (deconflict_opt.flight.closed_loop)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from deconflict_opt import UAV, Encounter, Status, Vehicle
-from deconflict_opt.closed_loop import ClosedLoopFlight, plan, simulate
+from deconflict_opt.flight.closed_loop import ClosedLoopFlight, plan, simulate
 from deconflict_opt.errors import InvalidInputError, InvalidTypeError
 
 pytestmark = pytest.mark.slow  # (make test-fast leaves it out)

@@ -2,9 +2,9 @@
 
 The seeded random dangerous encounters of :mod:`validation.dynamic` (2 and 3 UAVs over every vehicle
 model); in every second block of six seeds the first UAV may not turn, so that speed manoeuvres (the
-braking laws) are flown as well as turns. Each is planned with :func:`deconflict_opt.closed_loop.plan`
+braking laws) are flown as well as turns. Each is planned with :func:`deconflict_opt.flight.closed_loop.plan`
 (``d_min`` plus the vehicles' ``planning_margin``), flown with
-:func:`deconflict_opt.closed_loop.simulate`, and judged by the realised minimum separation over the true
+:func:`deconflict_opt.flight.closed_loop.simulate`, and judged by the realised minimum separation over the true
 ``d_min``. Target: none below ``1 - 1e-3``.
 
 ``python -m validation.closed_loop [--count 500] [--workers 2] [--out FILE.csv]`` prints the distribution.
@@ -20,7 +20,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from deconflict_opt import Status
-from deconflict_opt.closed_loop import plan, simulate
+from deconflict_opt.flight.closed_loop import plan, simulate
 from validation.dynamic import arguments, encounter, run_seeds, write_rows
 
 TARGET = 1.0 - 1e-3
@@ -107,7 +107,7 @@ def summary(cases: list[Case]) -> str:
 def design_table() -> str:
     """Per vehicle model and channel: pole factor, damping, poles, and step_info of the saturated steps."""
     from deconflict_opt import Vehicle, available_models
-    from deconflict_opt.autopilot import OVERSHOOT_TOL, design
+    from deconflict_opt.flight.autopilot import OVERSHOOT_TOL, design
 
     lines = [f"autopilot designs (track-offset steps of design_step m; overshoot tolerance {OVERSHOOT_TOL} %)",
              f"{'model':<11} {'channel':<8} {'factor':>6} {'damping':>7} {'slowest pole 1/s':>16} {'step m':>6} "

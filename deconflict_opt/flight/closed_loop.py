@@ -21,12 +21,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from . import _checks
-from .angles import wrap_pi
-from .braking import BrakingProfile
-from .encounter import Encounter
-from .errors import InvalidInputError, InvalidTypeError
-from .resolution import PairSeparation, Resolution, Trajectory
+from .. import _checks
+from ..angles import wrap_pi
+from ..braking import BrakingProfile
+from ..encounter import Encounter
+from ..errors import InvalidInputError, InvalidTypeError
+from ..resolution import PairSeparation, Resolution, Trajectory
 
 SETTLE_TIME_CONSTANTS = 12.0
 """The flight runs this many slowest closed-loop time constants beyond the plan's last transient
@@ -121,7 +121,7 @@ def plan(encounter: Encounter, margin: float | None = None, **solve_kwargs) -> R
     Resolution
         Of the encounter with the enlarged ``d_min``; fly it with ``simulate(encounter, resolution)``.
     """
-    from .optimiser import solve
+    from ..optimiser import solve
 
     if not isinstance(encounter, Encounter):
         raise InvalidTypeError(f"encounter must be an Encounter, got {encounter!r}")
@@ -153,7 +153,7 @@ def simulate(encounter: Encounter, resolution: Resolution) -> ClosedLoopFlight:
         evasion speed the vehicle cannot hold.
     """
     from .autopilot import design
-    from .simulation import fly
+    from ..simulation import fly
 
     _check(encounter, resolution)
     designs = [design(u.vehicle) for u in encounter.uavs]

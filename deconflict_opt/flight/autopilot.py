@@ -37,10 +37,10 @@ from functools import lru_cache
 
 import numpy as np
 
-from . import _checks
-from .errors import InvalidInputError, InvalidTypeError
-from .units import G0
-from .vehicle import Vehicle
+from .. import _checks
+from ..errors import InvalidInputError, InvalidTypeError
+from ..units import G0
+from ..vehicle import Vehicle
 
 OVERSHOOT_TOL = 0.01
 """Percent: a step response counts as without overshoot below this (the integration's tolerance is
