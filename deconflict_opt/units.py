@@ -14,3 +14,6 @@ KNOT: float = 1852.0 / 3600.0
 
 G0: float = 9.80665
 """Standard gravity in m/s^2."""
+
+FOOT: float = 0.3048
+"""One foot in metres (the altitudes of MIL-F-8785C's turbulence model)."""
