@@ -17,6 +17,7 @@ its plan.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -27,6 +28,8 @@ from ..braking import BrakingProfile
 from ..encounter import Encounter
 from ..errors import InvalidInputError, InvalidTypeError
 from ..resolution import PairSeparation, Resolution, Trajectory
+from ..vehicle import Vehicle
+from .disturbances import GnssNoise, Streams, Turbulence, Wind, seed_value, streams
 
 SETTLE_TIME_CONSTANTS = 12.0
 """The flight runs this many slowest closed-loop time constants beyond the plan's last transient
@@ -40,6 +43,9 @@ commands and speed transients, and TAIL_LAGS lags after every switch (the refere
 linearly; on the straight legs they are exactly linear)."""
 TAIL_LAGS = 12.0
 RTOL, ATOL = 1e-7, 1e-5
+STEPS_PER_LAG = 20
+"""RK4 steps per smallest lag of the plan's and the true vehicle's in a disturbed flight (:mod:`.disturbed`):
+positions to about 1e-4 m of the adaptive integration of the still-air flight."""
 
 
 @dataclass(frozen=True)
@@ -64,6 +70,40 @@ class Drift:
 
 
 @dataclass(frozen=True)
+class FlightConditions:
+    """What a flight was flown in: the checked arguments of :func:`simulate`.
+
+    Attributes
+    ----------
+    plant : tuple of Vehicle
+        Per UAV (in the encounter's order) the true vehicle integrated.
+    wind : Wind or None
+    turbulence : Turbulence or None
+    noise : GnssNoise or None
+    rate_hz : float or None
+        The autopilot's sample rate (zero-order hold); None: continuous.
+    delay : float
+        Seconds from the autopilot's output to the actuators.
+    seed : int
+        Of every random process (:func:`.disturbances.streams`).
+    """
+
+    plant: tuple[Vehicle, ...]
+    wind: Wind | None = None
+    turbulence: Turbulence | None = None
+    noise: GnssNoise | None = None
+    rate_hz: float | None = None
+    delay: float = 0.0
+    seed: int = 0
+
+    def is_nominal(self, encounter: Encounter) -> bool:
+        """True for the plan's own vehicles in still air with perfect sensors and a continuous autopilot
+        without delay: the flight of today's closed loop (``control.input_output_response``)."""
+        return (self.plant == tuple(u.vehicle for u in encounter.uavs) and self.wind is None
+                and self.turbulence is None and self.noise is None and self.rate_hz is None and self.delay == 0.0)
+
+
+@dataclass(frozen=True)
 class ClosedLoopFlight:
     """Result of :func:`simulate`.
 
@@ -82,6 +122,11 @@ class ClosedLoopFlight:
         Flown speeds outside the vehicle's range.
     zone_clearances : tuple of PairSeparation
         Per keep-out zone and UAV (``second`` is the zone's name), the smallest flown distance to its centre.
+    conditions : FlightConditions or None
+        The true vehicles, disturbances and autopilot timing flown.
+    cannot_hold : tuple of str
+        UAVs that cannot hold their planned track, with the reason (e.g. a wind faster than their top
+        airspeed); the flight is still integrated and its numbers are what that UAV would do.
     """
 
     encounter: Encounter
@@ -92,6 +137,13 @@ class ClosedLoopFlight:
     drift: tuple[Drift, ...]
     violations: tuple[str, ...]
     zone_clearances: tuple[PairSeparation, ...] = ()
+    conditions: FlightConditions | None = None
+    cannot_hold: tuple[str, ...] = ()
+
+    @property
+    def holds_track(self) -> bool:
+        """False when some UAV cannot hold its planned track (:attr:`cannot_hold` says why)."""
+        return not self.cannot_hold
 
     @property
     def min_separation(self) -> float:
@@ -132,8 +184,16 @@ def plan(encounter: Encounter, margin: float | None = None, **solve_kwargs) -> R
     return solve(replace(encounter, d_min=encounter.d_min + margin), **solve_kwargs)
 
 
-def simulate(encounter: Encounter, resolution: Resolution) -> ClosedLoopFlight:
+def simulate(encounter: Encounter, resolution: Resolution, *, plant: Mapping[str, Vehicle] | None = None,
+             wind: Wind | None = None, turbulence: Turbulence | str | None = None, noise: GnssNoise | None = None,
+             rate_hz: float | None = None, delay: float = 0.0, seed: int = 0) -> ClosedLoopFlight:
     """Fly every UAV's manoeuvre through its autopilot and measure the realised separations.
+
+    The autopilot is always the one designed on the plan's vehicle (it does not know the truth); what it
+    flies may differ from the plan (docs/flight.md). With every option at its default the flight is the
+    plan's vehicle in still air, integrated adaptively by ``control.input_output_response``; otherwise
+    by the fixed-step integrator of :mod:`.disturbed` (``wind=Wind(0, 0)`` flies the same still air
+    through it).
 
     Parameters
     ----------
@@ -141,31 +201,55 @@ def simulate(encounter: Encounter, resolution: Resolution) -> ClosedLoopFlight:
         The UAVs (with vehicles that have ``[autopilot]`` parameters) and the ``d_min`` to judge by.
     resolution : Resolution
         A dynamic resolution of the same UAVs (e.g. from :func:`plan`).
+    plant : mapping of str to Vehicle, optional
+        By UAV name, the true vehicle (with ``[autopilot]`` parameters: its actuators); UAVs not named
+        fly the plan's vehicle.
+    wind : Wind, optional
+        Constant wind (speed, direction it blows from).
+    turbulence : Turbulence or str, optional
+        Dryden turbulence, or the name of a preset: "light", "moderate", "severe".
+    noise : GnssNoise, optional
+        Errors of the GNSS position and velocity the autopilot measures.
+    rate_hz : float, optional
+        A sampled autopilot at this rate with zero-order hold; default continuous.
+    delay : float
+        Seconds (>= 0) between the autopilot's output and the actuators.
+    seed : int
+        One seed (>= 0) for every random process; each UAV has its own streams.
 
     Returns
     -------
     ClosedLoopFlight
+        ``flown`` holds the ground track (ground course and speed); ``cannot_hold`` names the UAVs that
+        cannot hold their planned track and why.
 
     Raises
     ------
     InvalidTypeError, InvalidInputError
-        Wrong types; an instantaneous resolution or one of other UAVs; a vehicle without autopilot; an
-        evasion speed the vehicle cannot hold.
+        Wrong types or values (naming the argument and the value); an instantaneous resolution or one of
+        other UAVs; a vehicle without autopilot; an evasion speed the vehicle cannot hold.
     """
-    from .autopilot import design
     from ..simulation import fly
+    from .autopilot import design
 
     _check(encounter, resolution)
+    conditions = _conditions(encounter, plant, wind, turbulence, noise, rate_hz, delay, seed)
     designs = [design(u.vehicle) for u in encounter.uavs]
     flights = [fly(u, m) for u, m in zip(encounter.uavs, resolution.manoeuvres)]
     slowest = min(-max(p) for d in designs for p in d.heading.poles + d.speed.poles)
     t_end = max(f.horizon for f in flights) + SETTLE_TIME_CONSTANTS / slowest
     switches = [_switches(f, t_end) for f in flights]
     t = _grid(encounter, flights, t_end, switches)
+    nominal = conditions.is_nominal(encounter)
+    rand = streams(conditions.seed, len(encounter.uavs))
     flown, planned = [], []
-    for uav, d, flight, cuts in zip(encounter.uavs, designs, flights, switches):
+    for i, (uav, d, flight, cuts) in enumerate(zip(encounter.uavs, designs, flights, switches)):
         ref = _references(flight, t)
-        flown.append(_fly(d, uav, flight, t, ref, cuts))
+        if nominal:
+            rows = _fly(d, uav, flight, t, ref, cuts)
+            flown.append(np.vstack([rows, rows[3]]))  # still air: the airspeed is the ground speed
+        else:
+            flown.append(_fly_disturbed(d, uav, conditions.plant[i], flight, t, cuts, conditions, rand[i]))
         planned.append(ref)
     flown_tr = _trajectory(t, [f[:4] for f in flown])
     planned_tr = _trajectory(t, [(r[0], r[1], r[2], r[4]) for r in planned])
@@ -173,8 +257,37 @@ def simulate(encounter: Encounter, resolution: Resolution) -> ClosedLoopFlight:
     seps = tuple(_pair(names, flown_tr, a, b) for a in range(len(names)) for b in range(a + 1, len(names)))
     zones = tuple(_zone(name, flown_tr, i, z) for z in encounter.zones for i, name in enumerate(names))
     drift = tuple(_drift(name, flown_tr, planned_tr, i) for i, name in enumerate(names))
-    return ClosedLoopFlight(encounter, resolution, flown_tr, planned_tr, seps, drift,
-                            _speed_violations(encounter, flown_tr), zones)
+    violations = _speed_violations(names, conditions.plant, [f[4] for f in flown])
+    return ClosedLoopFlight(encounter, resolution, flown_tr, planned_tr, seps, drift, violations, zones,
+                            conditions, _cannot_hold(names, conditions, planned_tr))
+
+
+def _conditions(encounter, plant, wind, turbulence, noise, rate_hz, delay, seed) -> FlightConditions:
+    """The arguments of :func:`simulate`, checked (each error names the argument and the value)."""
+    names = [u.name for u in encounter.uavs]
+    true = {u.name: u.vehicle for u in encounter.uavs}
+    if plant is not None:
+        if not isinstance(plant, Mapping):
+            raise InvalidTypeError(f"plant must be a mapping of UAV name to Vehicle, got {plant!r}")
+        for name, vehicle in plant.items():
+            if name not in true:
+                raise InvalidInputError(f"plant: no UAV named {name!r}; have {names}")
+            if not isinstance(vehicle, Vehicle):
+                raise InvalidTypeError(f"plant[{name!r}] must be a Vehicle, got {vehicle!r}")
+            if vehicle.autopilot is None:
+                raise InvalidInputError(f"plant[{name!r}]: vehicle {vehicle.name!r} has no [autopilot] parameters "
+                                        f"(its actuators)")
+            true[name] = vehicle
+    for field, value, kind in (("wind", wind, Wind), ("noise", noise, GnssNoise)):
+        if value is not None and not isinstance(value, kind):
+            raise InvalidTypeError(f"{field} must be a {kind.__name__} or None, got {value!r}")
+    if isinstance(turbulence, str):
+        turbulence = Turbulence.preset(turbulence)
+    elif turbulence is not None and not isinstance(turbulence, Turbulence):
+        raise InvalidTypeError(f"turbulence must be a Turbulence, a preset name or None, got {turbulence!r}")
+    rate = None if rate_hz is None else _checks.positive("rate_hz", rate_hz)
+    return FlightConditions(tuple(true[n] for n in names), wind, turbulence, noise, rate,
+                            _checks.non_negative("delay", delay), seed_value(seed))
 
 
 # ------------------------------------------------------------------ helpers
@@ -351,11 +464,160 @@ def _drift(name, flown: Trajectory, planned: Trajectory, i: int) -> Drift:
                  float(np.abs(flown.speed[i] - planned.speed[i]).max()))
 
 
-def _speed_violations(encounter, flown: Trajectory) -> tuple[str, ...]:
+def _speed_violations(names, plants, airspeeds) -> tuple[str, ...]:
+    """Flown airspeeds outside the true vehicle's range (in still air the airspeed is the ground speed)."""
     out = []
-    for u, v in zip(encounter.uavs, flown.speed):
-        lo, hi = u.vehicle.min_speed, u.vehicle.max_speed
+    for name, vehicle, v in zip(names, plants, airspeeds):
+        lo, hi = vehicle.min_speed, vehicle.max_speed
         if v.min() < lo - 1e-6 * hi or v.max() > hi * (1 + 1e-6):
-            out.append(f"{u.name}: flown speed between {v.min():.6g} and {v.max():.6g} m/s, outside the vehicle's "
+            out.append(f"{name}: flown airspeed between {v.min():.6g} and {v.max():.6g} m/s, outside the vehicle's "
                        f"[{lo:.6g}, {hi:.6g}]")
     return tuple(out)
+
+
+def _air_needed(conditions: FlightConditions, planned: Trajectory, i: int) -> tuple[np.ndarray, np.ndarray]:
+    """East and north air velocity (m/s) that makes UAV i's planned ground velocity in the mean wind."""
+    k = np.radians(planned.course_deg[i])
+    w = conditions.wind
+    east, north = (w.east, w.north) if w is not None else (0.0, 0.0)
+    return planned.speed[i] * np.sin(k) - east, planned.speed[i] * np.cos(k) - north
+
+
+def _cannot_hold(names, conditions: FlightConditions, planned: Trajectory) -> tuple[str, ...]:
+    """UAVs whose planned ground track needs an airspeed outside their true speed range in the wind."""
+    out = []
+    for i, (name, vehicle) in enumerate(zip(names, conditions.plant)):
+        speed = np.hypot(*_air_needed(conditions, planned, i))
+        lo, hi = vehicle.min_speed, vehicle.max_speed
+        if speed.max() > hi * (1 + 1e-9) or speed.min() < lo - 1e-9 * hi:
+            wind = conditions.wind
+            out.append(f"{name}: its planned track in the wind ({wind.speed:.6g} m/s from {wind.from_deg:.6g} deg) needs "
+                       f"airspeeds {speed.min():.6g} to {speed.max():.6g} m/s, outside vehicle {vehicle.name!r}'s "
+                       f"[{lo:.6g}, {hi:.6g}] m/s")
+    return tuple(out)
+
+
+# ------------------------------------------------------------ the disturbed flight
+
+
+def _fly_disturbed(design, uav, vehicle: Vehicle, flight, t: np.ndarray, cuts: np.ndarray,
+                   conditions: FlightConditions, rand: Streams) -> np.ndarray:
+    """Rows x, y, ground course (rad), ground speed, airspeed on the grid t: the true vehicle in the
+    disturbed air, flown by the plan's autopilot through :func:`.disturbed.fly`."""
+    from . import disturbed
+    from .autopilot import heading_autopilot, speed_autopilot
+
+    plan_v = uav.vehicle
+    h = min(plan_v.turn_lag, plan_v.autopilot.thrust_lag, vehicle.turn_lag,
+            vehicle.autopilot.thrust_lag) / STEPS_PER_LAG
+    times, samples = _boundaries(t, cuts, h, conditions)
+    stage = np.stack([times[:-1], 0.5 * (times[:-1] + times[1:]), times[1:]], axis=1)
+    ref = _StageReferences.of(flight, plan_v, stage, cuts)
+    air = _air(conditions, ref, stage, rand)
+    laws = [(sys.outfcn, list(sys.input_labels)) for sys in (heading_autopilot(design), speed_autopilot(design))]
+    rows = ref.rows()
+
+    def law(n: int, j: int, x: float, y: float, course: float, speed: float) -> tuple[float, float]:
+        values = {name: r[n, j] for name, r in rows.items()}
+        values.update(x=x, y=y, course=course, speed=speed)
+        rate, thrust = (f(0.0, None, [values[k] for k in labels], {})[0] for f, labels in laws)
+        return rate, thrust
+
+    out = disturbed.fly(vehicle, law, _start(design, uav, vehicle, air), times, air,
+                        _sensor(conditions, times, rand), disturbed.Sampling(np.isin(times[:-1], samples),
+                                                                             conditions.delay))
+    idx = np.searchsorted(times, t)
+    return np.vstack([out.x[idx], out.y[idx], out.course[idx], out.speed[idx], out.airspeed[idx]])
+
+
+def _boundaries(t: np.ndarray, cuts: np.ndarray, h: float, c: FlightConditions) -> tuple[np.ndarray, np.ndarray]:
+    """Step boundaries: the output grid, the feedforward switches, steps of at most h, and (sampled
+    autopilot) the samples and their delayed applications, (noise) the GNSS fixes; and the samples."""
+    t_end = float(t[-1])
+    parts = [t, cuts, np.linspace(0.0, t_end, int(math.ceil(t_end / h)) + 1)]
+    samples = np.empty(0)
+    if c.rate_hz is not None:
+        samples = np.arange(int(math.floor(t_end * c.rate_hz)) + 1) / c.rate_hz
+        parts += [samples, samples + c.delay]
+    if c.noise is not None:
+        parts.append(np.arange(int(math.floor(t_end * c.noise.rate_hz)) + 1) / c.noise.rate_hz)
+    times = np.unique(np.concatenate(parts))
+    return times[times <= t_end], samples
+
+
+@dataclass(frozen=True)
+class _StageReferences:
+    """The planned motion and the feedforward at the stage times, arrays (steps, 3)."""
+
+    x_ref: np.ndarray
+    y_ref: np.ndarray
+    course_ref: np.ndarray
+    rate_ff: np.ndarray
+    speed_ref: np.ndarray
+    thrust_ff: np.ndarray
+
+    @classmethod
+    def of(cls, flight, vehicle: Vehicle, stage: np.ndarray, cuts: np.ndarray) -> _StageReferences:
+        x, y, k, _, v = (a.reshape(stage.shape) for a in flight.state(stage.ravel()))
+        rate, thrust = np.zeros_like(v), np.zeros_like(v)
+        segment = np.searchsorted(cuts, stage[:, 1]) - 1
+        for i in np.unique(segment):  # the feedforward of the segment each step lies in
+            at = segment == i
+            rate[at], thrust[at] = _feedforward(flight.cmd, vehicle, 0.5 * (cuts[i] + cuts[i + 1]), v[at])
+        return cls(x, y, k, rate, v, thrust)
+
+    def rows(self) -> dict[str, np.ndarray]:
+        """By the autopilots' input names."""
+        return {name: getattr(self, name) for name in ("x_ref", "y_ref", "course_ref", "rate_ff", "speed_ref",
+                                                        "thrust_ff")}
+
+
+def _air(c: FlightConditions, ref: _StageReferences, stage: np.ndarray, rand: Streams):
+    """Wind, and the gusts met along the distance flown through the air (Taylor's frozen field: the
+    planned motion's airspeed in the wind, integrated over the stage times)."""
+    from .disturbed import Air
+
+    east, north = (c.wind.east, c.wind.north) if c.wind is not None else (0.0, 0.0)
+    if c.turbulence is None:
+        return Air(east, north, np.zeros(stage.shape), np.zeros(stage.shape))
+    air = np.hypot(ref.speed_ref * np.sin(ref.course_ref) - east, ref.speed_ref * np.cos(ref.course_ref) - north)
+    times, speed = np.empty(2 * stage.shape[0] + 1), np.empty(2 * stage.shape[0] + 1)
+    times[0:-1:2], times[1::2], times[-1] = stage[:, 0], stage[:, 1], stage[-1, 2]
+    speed[0:-1:2], speed[1::2], speed[-1] = air[:, 0], air[:, 1], air[-1, 2]
+    distance = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(times))])
+    along, across = c.turbulence.record(float(distance[-1]), rand.turbulence).at(distance)
+    idx = 2 * np.arange(stage.shape[0])[:, None] + np.arange(3)[None, :]
+    return Air(east, north, along[idx], across[idx])
+
+
+def _sensor(c: FlightConditions, times: np.ndarray, rand: Streams):
+    """The GNSS errors held over each step: those of the last fix at or before its start."""
+    from .disturbed import Sensor
+
+    steps = times.size - 1
+    if c.noise is None:
+        zero = np.zeros(steps)
+        return Sensor(zero, zero, zero, zero)
+    fixes = np.arange(int(math.floor(times[-1] * c.noise.rate_hz)) + 1) / c.noise.rate_hz
+    err = c.noise.errors(fixes.size, rand.noise)
+    fix = np.searchsorted(fixes, times[:-1], side="right") - 1
+    return Sensor(err.x[fix], err.y[fix], err.vx[fix], err.vy[fix])
+
+
+def _start(design, uav, vehicle: Vehicle, air):
+    """The steady state the autopilot holds on the programme's straight track in the mean wind: the air
+    velocity that gives the planned ground velocity (its speed within the vehicle's range), the true drag's thrust, and the along-track offset
+    at which the speed law commands that thrust (no integral action: the offset is not zero when the
+    true drag or the wind differ from the plan's still air)."""
+    from .disturbed import State
+
+    k0, v0 = math.radians(uav.course_deg), uav.speed
+    ax, ay = v0 * math.sin(k0) - air.wind_east, v0 * math.cos(k0) - air.wind_north
+    # (within what the vehicle can fly: a UAV that cannot hold its track starts at its speed limit)
+    airspeed = min(max(math.hypot(ax, ay), vehicle.min_speed), vehicle.max_speed)
+    b, ap = vehicle.braking, vehicle.autopilot
+    thrust = min(max(b.mu * airspeed * airspeed, -b.mu * b.v_p ** 2), ap.max_thrust)
+    plan_b = uav.vehicle.braking
+    offset = (plan_b.mu * v0 * v0 - thrust) / (plan_b.mass * design.speed.gains_at(v0)[1])
+    return State(math.atan2(ax, ay), 0.0, airspeed, thrust, uav.x + offset * math.sin(k0),
+                 uav.y + offset * math.cos(k0))
