@@ -152,3 +152,131 @@ def test_keep_out_zone_clearance_is_flown_and_measured():
     d = np.hypot(flight.flown.x[0] - zone.x, flight.flown.y[0] - zone.y)
     assert a.distance <= d.min() + 1e-12 and a.distance == pytest.approx(40.0, abs=0.5)  # A flies north at x = 0
     assert all(c.distance >= zone.radius * TARGET for c in flight.zone_clearances)
+
+
+# ------------------------------------------------ disturbed flight (issue 17: a simulator that can disagree)
+
+TODAY_DRIFT_A = 0.11511608851401434
+"""The multirotor fixture's drift (m) of UAV A as the closed loop flew it before the disturbances came in
+(commit 965be89)."""
+
+
+@pytest.fixture(scope="module")
+def still_air(multirotor):
+    """The fixture flown in still air through the disturbed flight's integrator (Wind(0, 0))."""
+    from deconflict_opt.flight.disturbances import Wind
+
+    enc, res, _ = multirotor
+    return simulate(enc, res, wind=Wind(0.0, 0.0))
+
+
+def test_default_options_fly_todays_closed_loop(multirotor):
+    _, _, flight = multirotor
+    assert flight.drift[0].position == pytest.approx(TODAY_DRIFT_A, rel=1e-6)
+    assert flight.conditions.wind is None and flight.holds_track and flight.conditions.seed == 0
+
+
+def test_the_disturbed_integrator_reproduces_the_still_air_flight(multirotor, still_air):
+    """The fixed-step RK4 flight without any disturbance against the adaptive input_output_response one."""
+    _, _, flight = multirotor
+    np.testing.assert_allclose(still_air.flown.x, flight.flown.x, atol=2e-4)
+    np.testing.assert_allclose(still_air.flown.y, flight.flown.y, atol=2e-4)
+    np.testing.assert_allclose(still_air.flown.speed, flight.flown.speed, atol=1e-4)
+    assert still_air.drift[0].position == pytest.approx(TODAY_DRIFT_A, abs=2e-4)
+    assert still_air.ratio == pytest.approx(flight.ratio, abs=1e-5)
+
+
+def test_wind_degrades_the_flown_separation_and_the_flight_reports_it(multirotor, still_air):
+    """A 5 m/s crosswind on A's track (from the east): the pair's flown separation falls from 1.12 d_min
+    (the planned d_min + margins) to about 1.06 d_min and the drifts grow several times (no integral
+    action: a steady along-track lag behind the plan)."""
+    from deconflict_opt.flight.disturbances import Wind
+
+    enc, res, _ = multirotor
+    wind = Wind(5.0, 90.0)
+    flight = simulate(enc, res, wind=wind)
+    assert flight.conditions.wind == wind and flight.holds_track
+    assert flight.ratio < still_air.ratio - 0.03
+    assert flight.ratio == pytest.approx(1.062, abs=0.01)
+    assert all(w.position > 3.0 * s.position for w, s in zip(flight.drift, still_air.drift))
+    # B flies east into it: it starts behind its plan (the thrust its speed law commands is the drag's)
+    assert flight.flown.x[1, 0] < flight.planned.x[1, 0] - 0.1
+
+
+def test_a_wind_faster_than_the_vehicle_is_reported_not_a_crash(multirotor):
+    from deconflict_opt.flight.disturbances import Wind
+
+    enc, res, _ = multirotor
+    flight = simulate(enc, res, wind=Wind(20.0, 0.0))  # the multirotor's top speed is 15 m/s
+    assert not flight.holds_track
+    assert [m.split(":")[0] for m in flight.cannot_hold] == ["A", "B"]
+    assert "needs airspeeds" in flight.cannot_hold[0] and "[0, 15] m/s" in flight.cannot_hold[0]
+    assert np.isfinite(flight.flown.x).all() and math.isfinite(flight.ratio)
+
+
+def test_a_heavier_true_plant_changes_the_flight(multirotor, still_air):
+    enc, res, _ = multirotor
+    v = enc.uavs[0].vehicle
+    heavy = replace(v, braking=replace(v.braking, mass=1.2 * v.braking.mass))
+    flight = simulate(enc, res, plant={"A": heavy})
+    assert flight.conditions.plant == (heavy, v)
+    assert flight.drift[0].position > 1.2 * still_air.drift[0].position  # the autopilot knows the plan's mass
+    np.testing.assert_allclose(flight.flown.x[1], still_air.flown.x[1], atol=1e-9)  # B flies the plan's
+
+
+def test_zero_gnss_noise_is_no_noise(multirotor, still_air):
+    from deconflict_opt.flight.disturbances import GnssNoise
+
+    enc, res, _ = multirotor
+    flight = simulate(enc, res, noise=GnssNoise(0.0, 0.0))
+    np.testing.assert_allclose(flight.flown.x, still_air.flown.x, atol=1e-8)
+    np.testing.assert_allclose(flight.flown.y, still_air.flown.y, atol=1e-8)
+
+
+def test_same_seed_same_flight_other_seed_other_flight(multirotor):
+    from deconflict_opt.flight.disturbances import GnssNoise
+
+    enc, res, _ = multirotor
+    kwargs = dict(turbulence="light", noise=GnssNoise(1.0, 0.1))
+    first, again = simulate(enc, res, seed=5, **kwargs), simulate(enc, res, seed=5, **kwargs)
+    np.testing.assert_array_equal(first.flown.x, again.flown.x)
+    np.testing.assert_array_equal(first.flown.y, again.flown.y)
+    assert not np.array_equal(first.flown.x, simulate(enc, res, seed=6, **kwargs).flown.x)
+    assert first.conditions.turbulence.sigma_u == pytest.approx(1.2296, abs=1e-4)
+
+
+def test_a_fast_sampled_autopilot_approaches_the_continuous_one_and_delay_costs(multirotor, still_air):
+    enc, res, _ = multirotor
+    fast = simulate(enc, res, rate_hz=200.0)
+    slow = simulate(enc, res, rate_hz=10.0)
+    late = simulate(enc, res, delay=0.1)
+    assert abs(fast.drift[1].position - still_air.drift[1].position) < 0.05
+    assert slow.drift[1].position > fast.drift[1].position + 0.2
+    assert late.drift[1].position > 0.5  # the turn command (feedforward too) arrives 0.1 s late: ~V x 0.1 s
+    assert (fast.conditions.rate_hz, late.conditions.delay) == (200.0, 0.1)
+
+
+@pytest.mark.parametrize("kwargs, error, match", [
+    (dict(plant={"Z": None}), InvalidInputError, r"plant: no UAV named 'Z'; have \['A', 'B'\]"),
+    (dict(plant=[None]), InvalidTypeError, r"plant must be a mapping of UAV name to Vehicle, got \[None\]"),
+    (dict(plant={"A": "multirotor"}), InvalidTypeError, r"plant\['A'\] must be a Vehicle, got 'multirotor'"),
+    (dict(rate_hz=0.0), InvalidInputError, r"rate_hz must be > 0, got 0.0"),
+    (dict(rate_hz=-5), InvalidInputError, r"rate_hz must be > 0, got -5"),
+    (dict(delay=-0.1), InvalidInputError, r"delay must be >= 0, got -0.1"),
+    (dict(delay=float("nan")), InvalidInputError, r"delay must be finite, got nan"),
+    (dict(wind=(5.0, 90.0)), InvalidTypeError, r"wind must be a Wind or None, got \(5.0, 90.0\)"),
+    (dict(turbulence="gusty"), InvalidInputError, r"preset name must be one of .*got 'gusty'"),
+    (dict(turbulence=1.5), InvalidTypeError, r"turbulence must be a Turbulence, a preset name or None, got 1.5"),
+    (dict(noise=1.0), InvalidTypeError, r"noise must be a GnssNoise or None, got 1.0"),
+    (dict(seed=-1), InvalidInputError, r"seed must be >= 0, got -1"),
+])
+def test_bad_disturbance_input_names_field_and_value(multirotor, kwargs, error, match):
+    enc, res, _ = multirotor
+    with pytest.raises(error, match=match):
+        simulate(enc, res, **kwargs)
+
+
+def test_the_true_plant_needs_its_actuators(multirotor):
+    enc, res, _ = multirotor
+    with pytest.raises(InvalidInputError, match=r"plant\['B'\]: vehicle 'multirotor' has no \[autopilot\]"):
+        simulate(enc, res, plant={"B": replace(enc.uavs[1].vehicle, autopilot=None)})
