@@ -186,21 +186,50 @@ def test_the_disturbed_integrator_reproduces_the_still_air_flight(multirotor, st
     assert still_air.ratio == pytest.approx(flight.ratio, abs=1e-5)
 
 
-def test_wind_degrades_the_flown_separation_and_the_flight_reports_it(multirotor, still_air):
+@pytest.fixture(scope="module")
+def crosswind(multirotor):
+    """The fixture in 5 m/s of wind from the east: across A's track, along B's (a headwind)."""
+    from deconflict_opt.flight.disturbances import Wind
+
+    enc, res, _ = multirotor
+    return simulate(enc, res, wind=Wind(5.0, 90.0))
+
+
+def test_wind_degrades_the_flown_separation_and_the_flight_reports_it(still_air, crosswind):
     """A 5 m/s crosswind on A's track (from the east): the pair's flown separation falls from 1.12 d_min
     (the planned d_min + margins) to about 1.06 d_min and the drifts grow several times (no integral
     action: a steady along-track lag behind the plan)."""
     from deconflict_opt.flight.disturbances import Wind
 
-    enc, res, _ = multirotor
-    wind = Wind(5.0, 90.0)
-    flight = simulate(enc, res, wind=wind)
-    assert flight.conditions.wind == wind and flight.holds_track
+    flight = crosswind
+    assert flight.conditions.wind == Wind(5.0, 90.0) and flight.holds_track
     assert flight.ratio < still_air.ratio - 0.03
     assert flight.ratio == pytest.approx(1.062, abs=0.01)
     assert all(w.position > 3.0 * s.position for w, s in zip(flight.drift, still_air.drift))
     # B flies east into it: it starts behind its plan (the thrust its speed law commands is the drag's)
     assert flight.flown.x[1, 0] < flight.planned.x[1, 0] - 0.1
+
+
+def test_in_steady_wind_no_cross_track_error_and_the_closed_form_along_track_offset(multirotor, crosswind):
+    """Closed on the ground track, the heading loop leaves no steady cross-track error in a crosswind; the
+    ground-speed hold without integral action lags by e_s = (T_ff - mu V_a^2) / (m k_s), V_a the airspeed
+    that gives the planned ground speed in the wind (docs/flight.md). Checked at the end of the flight,
+    straight again on the programme, for A (crosswind) and B (headwind)."""
+    from deconflict_opt.flight.autopilot import design
+
+    enc, _, _ = multirotor
+    flight, wind = crosswind, crosswind.conditions.wind
+    v = enc.uavs[0].vehicle
+    k_along = design(v).speed.gains_at
+    for i in range(2):
+        k, speed = math.radians(flight.planned.course_deg[i, -1]), flight.planned.speed[i, -1]
+        dx, dy = flight.flown.x[i, -1] - flight.planned.x[i, -1], flight.flown.y[i, -1] - flight.planned.y[i, -1]
+        along, cross = dx * math.sin(k) + dy * math.cos(k), dx * math.cos(k) - dy * math.sin(k)
+        air2 = (speed * math.sin(k) - wind.east) ** 2 + (speed * math.cos(k) - wind.north) ** 2
+        expected = v.braking.mu * (speed ** 2 - air2) / (v.braking.mass * k_along(speed)[1])
+        assert abs(cross) < 1e-4
+        assert along == pytest.approx(expected, abs=1e-4)
+        assert along < -0.4  # behind its plan
 
 
 def test_a_wind_faster_than_the_vehicle_is_reported_not_a_crash(multirotor):
