@@ -241,6 +241,10 @@ def test_a_wind_faster_than_the_vehicle_is_reported_not_a_crash(multirotor):
     assert [m.split(":")[0] for m in flight.cannot_hold] == ["A", "B"]
     assert "needs airspeeds" in flight.cannot_hold[0] and "[0, 15] m/s" in flight.cannot_hold[0]
     assert np.isfinite(flight.flown.x).all() and math.isfinite(flight.ratio)
+    slow = replace(enc.uavs[0].vehicle, max_speed=9.0)  # slower than A's programme speed (10 m/s)
+    in_still_air = simulate(enc, res, plant={"A": slow})
+    assert [m.split(":")[0] for m in in_still_air.cannot_hold] == ["A"]
+    assert "in still air needs airspeeds" in in_still_air.cannot_hold[0] and in_still_air.violations
 
 
 def test_a_heavier_true_plant_changes_the_flight(multirotor, still_air):

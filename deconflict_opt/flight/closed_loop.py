@@ -29,6 +29,7 @@ from ..encounter import Encounter
 from ..errors import InvalidInputError, InvalidTypeError
 from ..resolution import PairSeparation, Resolution, Trajectory
 from ..vehicle import Vehicle
+from . import disturbed
 from .disturbances import GnssNoise, Streams, Turbulence, Wind, seed_value, streams
 
 SETTLE_TIME_CONSTANTS = 12.0
@@ -490,10 +491,10 @@ def _cannot_hold(names, conditions: FlightConditions, planned: Trajectory) -> tu
         speed = np.hypot(*_air_needed(conditions, planned, i))
         lo, hi = vehicle.min_speed, vehicle.max_speed
         if speed.max() > hi * (1 + 1e-9) or speed.min() < lo - 1e-9 * hi:
-            wind = conditions.wind
-            out.append(f"{name}: its planned track in the wind ({wind.speed:.6g} m/s from {wind.from_deg:.6g} deg) needs "
-                       f"airspeeds {speed.min():.6g} to {speed.max():.6g} m/s, outside vehicle {vehicle.name!r}'s "
-                       f"[{lo:.6g}, {hi:.6g}] m/s")
+            w = conditions.wind
+            air = "still air" if w is None else f"the wind ({w.speed:.6g} m/s from {w.from_deg:.6g} deg)"
+            out.append(f"{name}: its planned track in {air} needs airspeeds {speed.min():.6g} to {speed.max():.6g} "
+                       f"m/s, outside vehicle {vehicle.name!r}'s [{lo:.6g}, {hi:.6g}] m/s")
     return tuple(out)
 
 
@@ -504,7 +505,6 @@ def _fly_disturbed(design, uav, vehicle: Vehicle, flight, t: np.ndarray, cuts: n
                    conditions: FlightConditions, rand: Streams) -> np.ndarray:
     """Rows x, y, ground course (rad), ground speed, airspeed on the grid t: the true vehicle in the
     disturbed air, flown by the plan's autopilot through :func:`.disturbed.fly`."""
-    from . import disturbed
     from .autopilot import heading_autopilot, speed_autopilot
 
     plan_v = uav.vehicle
@@ -572,14 +572,12 @@ class _StageReferences:
                                                         "thrust_ff")}
 
 
-def _air(c: FlightConditions, ref: _StageReferences, stage: np.ndarray, rand: Streams):
+def _air(c: FlightConditions, ref: _StageReferences, stage: np.ndarray, rand: Streams) -> disturbed.Air:
     """Wind, and the gusts met along the distance flown through the air (Taylor's frozen field: the
     planned motion's airspeed in the wind, integrated over the stage times)."""
-    from .disturbed import Air
-
     east, north = (c.wind.east, c.wind.north) if c.wind is not None else (0.0, 0.0)
     if c.turbulence is None:
-        return Air(east, north, np.zeros(stage.shape), np.zeros(stage.shape))
+        return disturbed.Air(east, north, np.zeros(stage.shape), np.zeros(stage.shape))
     air = np.hypot(ref.speed_ref * np.sin(ref.course_ref) - east, ref.speed_ref * np.cos(ref.course_ref) - north)
     times, speed = np.empty(2 * stage.shape[0] + 1), np.empty(2 * stage.shape[0] + 1)
     times[0:-1:2], times[1::2], times[-1] = stage[:, 0], stage[:, 1], stage[-1, 2]
@@ -587,30 +585,26 @@ def _air(c: FlightConditions, ref: _StageReferences, stage: np.ndarray, rand: St
     distance = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(times))])
     along, across = c.turbulence.record(float(distance[-1]), rand.turbulence).at(distance)
     idx = 2 * np.arange(stage.shape[0])[:, None] + np.arange(3)[None, :]
-    return Air(east, north, along[idx], across[idx])
+    return disturbed.Air(east, north, along[idx], across[idx])
 
 
-def _sensor(c: FlightConditions, times: np.ndarray, rand: Streams):
+def _sensor(c: FlightConditions, times: np.ndarray, rand: Streams) -> disturbed.Sensor:
     """The GNSS errors held over each step: those of the last fix at or before its start."""
-    from .disturbed import Sensor
-
     steps = times.size - 1
     if c.noise is None:
         zero = np.zeros(steps)
-        return Sensor(zero, zero, zero, zero)
+        return disturbed.Sensor(zero, zero, zero, zero)
     fixes = np.arange(int(math.floor(times[-1] * c.noise.rate_hz)) + 1) / c.noise.rate_hz
     err = c.noise.errors(fixes.size, rand.noise)
     fix = np.searchsorted(fixes, times[:-1], side="right") - 1
-    return Sensor(err.x[fix], err.y[fix], err.vx[fix], err.vy[fix])
+    return disturbed.Sensor(err.x[fix], err.y[fix], err.vx[fix], err.vy[fix])
 
 
-def _start(design, uav, vehicle: Vehicle, air):
+def _start(design, uav, vehicle: Vehicle, air: disturbed.Air) -> disturbed.State:
     """The steady state the autopilot holds on the programme's straight track in the mean wind: the air
     velocity that gives the planned ground velocity (its speed within the vehicle's range), the true drag's thrust, and the along-track offset
     at which the speed law commands that thrust (no integral action: the offset is not zero when the
     true drag or the wind differ from the plan's still air)."""
-    from .disturbed import State
-
     k0, v0 = math.radians(uav.course_deg), uav.speed
     ax, ay = v0 * math.sin(k0) - air.wind_east, v0 * math.cos(k0) - air.wind_north
     # (within what the vehicle can fly: a UAV that cannot hold its track starts at its speed limit)
@@ -619,5 +613,5 @@ def _start(design, uav, vehicle: Vehicle, air):
     thrust = min(max(b.mu * airspeed * airspeed, -b.mu * b.v_p ** 2), ap.max_thrust)
     plan_b = uav.vehicle.braking
     offset = (plan_b.mu * v0 * v0 - thrust) / (plan_b.mass * design.speed.gains_at(v0)[1])
-    return State(math.atan2(ax, ay), 0.0, airspeed, thrust, uav.x + offset * math.sin(k0),
+    return disturbed.State(math.atan2(ax, ay), 0.0, airspeed, thrust, uav.x + offset * math.sin(k0),
                  uav.y + offset * math.cos(k0))
