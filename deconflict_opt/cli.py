@@ -617,14 +617,23 @@ def _integer(low: int):
     return parse
 
 
+_EPILOG = f"""exit codes:
+  0    a manoeuvre found (or none needed) and confirmed by the independent simulation
+  1    none: the status says why (infeasible, iteration_limit, ...)
+  2    bad input: the message names the file, the field and the value
+  {EXIT_CUT_SHORT}    time_limit: the best answer found in the time, verified, not proven the cheapest
+  {EXIT_INTERRUPTED}  interrupted (Ctrl-C): the best answer so far printed
+  {EXIT_BROKEN_PIPE}  the reader stopped reading (| head), quietly
+
+encounter file schema: python -c 'import deconflict_opt.scenario as s; help(s)'"""
+
 _frames = _integer(2)
 _iterations = _integer(1)
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="deconflict", description=__doc__.splitlines()[0],
-                                     epilog="encounter file schema: python -c 'import deconflict_opt.scenario as s; "
-                                            "help(s)'")
+    parser = argparse.ArgumentParser(prog="deconflict", description=__doc__.splitlines()[0], epilog=_EPILOG,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
     ex = sub.add_parser("example", help="resolve one of the paper's encounters analytically")

@@ -42,6 +42,16 @@ def test_version_is_the_package_version(capsys):
     assert capsys.readouterr().out.strip() == f"deconflict {version('deconflict_opt')}"
 
 
+def test_help_lists_every_exit_code(capsys):
+    from deconflict_opt import cli
+
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    table = capsys.readouterr().out.split("exit codes:")[1].split("encounter file schema")[0]
+    codes = [line.split()[0] for line in table.splitlines() if line.strip()]
+    assert codes == ["0", "1", "2", str(cli.EXIT_CUT_SHORT), str(cli.EXIT_INTERRUPTED), str(cli.EXIT_BROKEN_PIPE)]
+
+
 def test_entry_point_is_installed():
     script = Path(sys.executable).with_name("deconflict")
     exe = str(script) if script.exists() else shutil.which("deconflict")
