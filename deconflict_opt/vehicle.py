@@ -24,12 +24,12 @@ from __future__ import annotations
 import math
 import os
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
 from . import _checks
-from .errors import ModelFileError
+from .errors import InvalidInputError, ModelFileError
 from .units import G0, KNOT
 
 
@@ -170,6 +170,33 @@ class Vehicle:
                 raise ModelFileError(
                     f"Vehicle.max_turn_rate_deg_s ({self.max_turn_rate_deg_s!r}) exceeds the bank-limited turn rate "
                     f"g tan({ap.max_bank_deg:.6g} deg) / max_speed = {at_max:.6g} deg/s at max_speed")
+
+    def with_authority(self, authority: float) -> Vehicle:
+        """This vehicle as a planner should see it to leave its flight control a reserve.
+
+        The turn rate, the acceleration and the reverse thrust of active braking (``mu v_p²``) at
+        ``authority`` (0 < authority <= 1) of their limits; speed range, lags, mass, drag and autopilot
+        unchanged. A plan of this vehicle is flown by the real one with ``1 - authority`` of each limit
+        left for the feedback (:func:`deconflict_opt.flight.closed_loop.plan`).
+        """
+        a = _checks.positive("authority", authority)
+        if a > 1.0:
+            raise InvalidInputError(f"authority must be in (0, 1], got {authority!r}")
+        braking = None if self.braking is None else replace(self.braking, v_p=self.braking.v_p * math.sqrt(a))
+        return replace(self, max_turn_rate_deg_s=self.max_turn_rate_deg_s * a, max_accel=self.max_accel * a,
+                       braking=braking)
+
+    def can_fly_plans_of(self, planned: Vehicle) -> bool:
+        """True when a plan made for ``planned`` asks nothing of this vehicle beyond its limits: the same
+        vehicle with turn rate, acceleration and reverse thrust no greater (e.g. ``with_authority``)."""
+        if self.braking is None or planned.braking is None:
+            return planned == self
+        same = (planned.name, planned.min_speed, planned.max_speed, planned.turn_lag, planned.autopilot,
+                planned.braking.mass, planned.braking.mu) == (self.name, self.min_speed, self.max_speed,
+                                                              self.turn_lag, self.autopilot, self.braking.mass,
+                                                              self.braking.mu)
+        return (same and planned.max_turn_rate_deg_s <= self.max_turn_rate_deg_s
+                and planned.max_accel <= self.max_accel and planned.braking.v_p <= self.braking.v_p)
 
     @property
     def is_ideal(self) -> bool:

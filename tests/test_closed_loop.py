@@ -94,6 +94,36 @@ def test_fixed_wing_flies_by_banking_and_keeps_separation():
     assert flight.drift[1].position <= enc.uavs[1].vehicle.autopilot.planning_margin
 
 
+def test_plan_leaves_the_autopilot_authority_and_the_flown_turn_overshoots_less():
+    enc = crossing(Vehicle.load("fixed_wing"), 150.0, 25.0, 40.0)
+    turner = enc.uavs[1]
+
+    def flown(authority):
+        res = plan(enc, authority=authority)
+        assert res.status is Status.OPTIMAL
+        assert [u.vehicle for u in res.encounter.uavs] == [u.vehicle.with_authority(authority) for u in enc.uavs]
+        flight = simulate(enc, res)  # the encounter's own vehicles, at their full limits
+        change = (res.manoeuvres[1].course_deg - turner.course_deg + 180.0) % 360.0 - 180.0
+        course = (flight.flown.course_deg[1] - turner.course_deg + 180.0) % 360.0 - 180.0
+        before_exit = flight.flown.t < res.manoeuvres[1].return_time
+        overshoot = (np.abs(course[before_exit]).max() - abs(change)) / abs(change)
+        return flight, overshoot
+
+    (full, over_full), (reserved, over_reserved) = flown(1.0), flown(0.8)
+    assert reserved.ratio >= 1.0 and full.ratio >= 1.0
+    assert 0.0 <= over_reserved < 0.8 * over_full  # (the bank loop has room to stop the turn)
+    assert reserved.drift[1].position < full.drift[1].position
+
+
+def test_a_plan_for_a_more_capable_vehicle_is_refused(multirotor):
+    enc, _, _ = multirotor
+    agile = tuple(replace(u, vehicle=replace(u.vehicle, max_turn_rate_deg_s=2 * u.vehicle.max_turn_rate_deg_s))
+                  for u in enc.uavs)
+    res = plan(replace(enc, uavs=agile), authority=1.0)
+    with pytest.raises(InvalidInputError, match="cannot fly what the plan"):
+        simulate(enc, res)
+
+
 def test_plan_adds_the_margins(multirotor):
     enc, res, _ = multirotor
     margin = enc.uavs[0].vehicle.autopilot.planning_margin

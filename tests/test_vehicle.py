@@ -383,3 +383,27 @@ def test_not_utf8(tmp_path):
 def test_from_toml_rejects_non_path(bad):
     with pytest.raises((InvalidTypeError, ModelFileError)):
         Vehicle.from_toml(bad)
+
+
+# ------------------------------------------------------------------ the planner's authority
+
+
+def test_with_authority_derates_turn_rate_acceleration_and_reverse_thrust():
+    v = Vehicle.load("multirotor")
+    d = v.with_authority(0.8)
+    assert d.max_turn_rate_deg_s == pytest.approx(0.8 * v.max_turn_rate_deg_s, rel=REL_TOL)
+    assert d.max_accel == pytest.approx(0.8 * v.max_accel, rel=REL_TOL)
+    b, db = v.braking, d.braking
+    assert db.mu * db.v_p ** 2 == pytest.approx(0.8 * b.mu * b.v_p ** 2, rel=REL_TOL)  # the reverse thrust
+    assert (d.min_speed, d.max_speed, d.turn_lag, db.mass, db.mu, d.autopilot) == \
+        (v.min_speed, v.max_speed, v.turn_lag, b.mass, b.mu, v.autopilot)
+    assert v.with_authority(1.0) == v
+    assert v.can_fly_plans_of(d) and v.can_fly_plans_of(v) and not d.can_fly_plans_of(v)
+    assert not v.can_fly_plans_of(Vehicle.load("fixed_wing"))
+
+
+@pytest.mark.parametrize("bad, error", [(0.0, InvalidInputError), (1.2, InvalidInputError), (-0.5, InvalidInputError),
+                                        (math.nan, InvalidInputError), ("0.8", InvalidTypeError)])
+def test_with_authority_outside_zero_one_is_refused(bad, error):
+    with pytest.raises(error, match="authority"):
+        Vehicle.load("paper").with_authority(bad)

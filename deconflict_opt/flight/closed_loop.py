@@ -32,6 +32,9 @@ from ..vehicle import Vehicle
 from . import disturbed
 from .disturbances import GnssNoise, Streams, Turbulence, Wind, seed_value, streams
 
+AUTHORITY = 0.8
+"""The share of each vehicle's turn rate, acceleration and reverse thrust that :func:`plan` lets the
+optimiser use; the rest is the autopilot's to correct with."""
 SETTLE_TIME_CONSTANTS = 12.0
 """The flight runs this many slowest closed-loop time constants beyond the plan's last transient
 (residual errors below ~1e-4 of their peak), then extrapolates straight."""
@@ -157,8 +160,9 @@ class ClosedLoopFlight:
         return self.min_separation / self.encounter.d_min
 
 
-def plan(encounter: Encounter, margin: float | None = None, **solve_kwargs) -> Resolution:
-    """:func:`~deconflict_opt.solve` with room for the closed loop's drift.
+def plan(encounter: Encounter, margin: float | None = None, authority: float = AUTHORITY,
+         **solve_kwargs) -> Resolution:
+    """:func:`~deconflict_opt.solve` with room for the closed loop's drift and authority left to its feedback.
 
     Parameters
     ----------
@@ -166,13 +170,18 @@ def plan(encounter: Encounter, margin: float | None = None, **solve_kwargs) -> R
     margin : float, optional
         Metres added to ``d_min``; default: the sum of the two largest ``Autopilot.planning_margin`` of
         the encounter's vehicles (each UAV of a pair may drift by its own margin).
+    authority : float
+        The share (0 < authority <= 1) of each vehicle's turn rate, acceleration and reverse thrust the plan
+        may use (:meth:`.Vehicle.with_authority`): a plan at the limits leaves the autopilot nothing to
+        correct with in the direction it needs, so the flown turn overshoots and the braking undershoots.
     **solve_kwargs
         Passed to ``solve`` (method, weights, limits, ...).
 
     Returns
     -------
     Resolution
-        Of the encounter with the enlarged ``d_min``; fly it with ``simulate(encounter, resolution)``.
+        Of the encounter with the enlarged ``d_min`` and the derated vehicles; fly it with
+        ``simulate(encounter, resolution)``, on the encounter's own vehicles.
     """
     from ..optimiser import solve
 
@@ -182,7 +191,8 @@ def plan(encounter: Encounter, margin: float | None = None, **solve_kwargs) -> R
         margins = sorted((_autopilot(u).planning_margin for u in encounter.uavs), reverse=True)
         margin = margins[0] + margins[1]
     margin = _checks.non_negative("margin", margin)
-    return solve(replace(encounter, d_min=encounter.d_min + margin), **solve_kwargs)
+    derated = tuple(replace(u, vehicle=u.vehicle.with_authority(authority)) for u in encounter.uavs)
+    return solve(replace(encounter, uavs=derated, d_min=encounter.d_min + margin), **solve_kwargs)
 
 
 def simulate(encounter: Encounter, resolution: Resolution, *, plant: Mapping[str, Vehicle] | None = None,
@@ -190,9 +200,10 @@ def simulate(encounter: Encounter, resolution: Resolution, *, plant: Mapping[str
              rate_hz: float | None = None, delay: float = 0.0, seed: int = 0) -> ClosedLoopFlight:
     """Fly every UAV's manoeuvre through its autopilot and measure the realised separations.
 
-    The autopilot is always the one designed on the plan's vehicle (it does not know the truth); what it
-    flies may differ from the plan (docs/flight.md). With every option at its default the flight is the
-    plan's vehicle in still air, integrated adaptively by ``control.input_output_response``; otherwise
+    The autopilot is designed on the encounter's vehicle, with its full limits (it does not know the
+    truth), and follows the plan, which may have been made with less of them (:func:`plan`); what it
+    flies may differ from both (docs/flight.md). With every option at its default the flight is the
+    encounter's vehicle in still air, integrated adaptively by ``control.input_output_response``; otherwise
     by the fixed-step integrator of :mod:`.disturbed` (``wind=Wind(0, 0)`` flies the same still air
     through it).
 
@@ -236,7 +247,7 @@ def simulate(encounter: Encounter, resolution: Resolution, *, plant: Mapping[str
     _check(encounter, resolution)
     conditions = _conditions(encounter, plant, wind, turbulence, noise, rate_hz, delay, seed)
     designs = [design(u.vehicle) for u in encounter.uavs]
-    flights = [fly(u, m) for u, m in zip(encounter.uavs, resolution.manoeuvres)]
+    flights = [fly(u, m) for u, m in zip(resolution.encounter.uavs, resolution.manoeuvres)]  # (the plan's vehicles)
     slowest = min(-max(p) for d in designs for p in d.heading.poles + d.speed.poles)
     t_end = max(f.horizon for f in flights) + SETTLE_TIME_CONSTANTS / slowest
     switches = [_switches(f, t_end) for f in flights]
@@ -309,10 +320,12 @@ def _check(encounter, resolution) -> None:
         raise InvalidInputError("resolution is instantaneous (ideal vehicles): there is nothing to fly in closed loop")
 
     def motion(enc):
-        return [(u.name, u.x, u.y, u.course_deg, u.speed, u.vehicle) for u in enc.uavs]
+        return [(u.name, u.x, u.y, u.course_deg, u.speed) for u in enc.uavs]
 
-    if motion(encounter) != motion(resolution.encounter):
-        raise InvalidInputError("resolution is of other UAVs than the encounter (names, states or vehicles differ)")
+    if motion(encounter) != motion(resolution.encounter) or not all(
+            u.vehicle.can_fly_plans_of(p.vehicle) for u, p in zip(encounter.uavs, resolution.encounter.uavs)):
+        raise InvalidInputError("resolution is of other UAVs than the encounter (names or states differ, or a "
+                                "vehicle cannot fly what the plan's was given)")
     for u, m in zip(encounter.uavs, resolution.manoeuvres):
         _autopilot(u)
         v = u.vehicle
@@ -375,20 +388,19 @@ def _phase(cmd, t_mid: float) -> tuple[float, str | None]:
     return rate, None
 
 
-def _feedforward(cmd, vehicle, t_mid: float, v):
+def _feedforward(cmd, t_mid: float, v):
     """Turn-rate command (rad/s) and thrust (N, at the planned speeds v) of the segment containing t_mid:
-    the thrust that makes the plant follow the planned speed, ``m dV/dt + mu V|V|``."""
+    the thrust that makes the plan's vehicle follow the planned speed, ``m dV/dt + mu V|V|``."""
     rate, law = _phase(cmd, t_mid)
-    b = vehicle.braking
     if law == "active":
-        return rate, np.full_like(v, -b.mu * b.v_p ** 2)  # full reverse thrust
+        return rate, np.full_like(v, -cmd.mu * cmd.v_p ** 2)  # the plan's full reverse thrust
     if law == "passive":
         return rate, np.zeros_like(v)  # idle
     accel = 0.0
     if law == "ramp":
         target = cmd.speed if t_mid < cmd.exit_time else cmd.speed0
         accel = math.copysign(cmd.max_accel, target - (cmd.speed0 if t_mid < cmd.exit_time else cmd.speed))
-    return rate, b.mass * accel + b.mu * v * np.abs(v)
+    return rate, cmd.mass * accel + cmd.mu * v * np.abs(v)
 
 
 def _references(flight, t: np.ndarray) -> np.ndarray:
@@ -415,7 +427,7 @@ def _fly(design, uav, flight, t: np.ndarray, ref: np.ndarray, cuts: np.ndarray) 
     for lo, hi in zip(cuts[:-1], cuts[1:]):
         seg = slice(np.searchsorted(t, lo), np.searchsorted(t, hi) + 1)
         u = ref[:, seg].copy()
-        u[3], u[5] = _feedforward(flight.cmd, uav.vehicle, 0.5 * (lo + hi), u[4])
+        u[3], u[5] = _feedforward(flight.cmd, 0.5 * (lo + hi), u[4])
         resp = control.input_output_response(sys, t[seg], u, x0, return_states=True,
                                              solve_ivp_kwargs={"rtol": RTOL, "atol": ATOL})
         out[:, seg] = resp.outputs[rows]
@@ -504,15 +516,15 @@ def _cannot_hold(names, conditions: FlightConditions, planned: Trajectory) -> tu
 def _fly_disturbed(design, uav, vehicle: Vehicle, flight, t: np.ndarray, cuts: np.ndarray,
                    conditions: FlightConditions, rand: Streams) -> np.ndarray:
     """Rows x, y, ground course (rad), ground speed, airspeed on the grid t: the true vehicle in the
-    disturbed air, flown by the plan's autopilot through :func:`.disturbed.fly`."""
+    disturbed air, flown by the nominal vehicle's autopilot through :func:`.disturbed.fly`."""
     from .autopilot import heading_autopilot, speed_autopilot
 
-    plan_v = uav.vehicle
-    h = min(plan_v.turn_lag, plan_v.autopilot.thrust_lag, vehicle.turn_lag,
+    nominal = uav.vehicle
+    h = min(nominal.turn_lag, nominal.autopilot.thrust_lag, vehicle.turn_lag,
             vehicle.autopilot.thrust_lag) / STEPS_PER_LAG
     times, samples = _boundaries(t, cuts, h, conditions)
     stage = np.stack([times[:-1], 0.5 * (times[:-1] + times[1:]), times[1:]], axis=1)
-    ref = _StageReferences.of(flight, plan_v, stage, cuts)
+    ref = _StageReferences.of(flight, stage, cuts)
     air = _air(conditions, ref, stage, rand)
     laws = [(sys.outfcn, list(sys.input_labels)) for sys in (heading_autopilot(design), speed_autopilot(design))]
     rows = ref.rows()
@@ -557,13 +569,13 @@ class _StageReferences:
     thrust_ff: np.ndarray
 
     @classmethod
-    def of(cls, flight, vehicle: Vehicle, stage: np.ndarray, cuts: np.ndarray) -> _StageReferences:
+    def of(cls, flight, stage: np.ndarray, cuts: np.ndarray) -> _StageReferences:
         x, y, k, _, v = (a.reshape(stage.shape) for a in flight.state(stage.ravel()))
         rate, thrust = np.zeros_like(v), np.zeros_like(v)
         segment = np.searchsorted(cuts, stage[:, 1]) - 1
         for i in np.unique(segment):  # the feedforward of the segment each step lies in
             at = segment == i
-            rate[at], thrust[at] = _feedforward(flight.cmd, vehicle, 0.5 * (cuts[i] + cuts[i + 1]), v[at])
+            rate[at], thrust[at] = _feedforward(flight.cmd, 0.5 * (cuts[i] + cuts[i + 1]), v[at])
         return cls(x, y, k, rate, v, thrust)
 
     def rows(self) -> dict[str, np.ndarray]:
