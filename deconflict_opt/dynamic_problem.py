@@ -355,7 +355,11 @@ class DynamicModel:
         longest = 0.0
         for i, law in enumerate(laws):
             turn = abs(theta[i]) / u["omega"][i] + SETTLE_LAGS * u["tau"][i] if self.problem.structure.turn[i] else 0.0
-            brake = float(transient_duration(law, u["v0"][i], speed[i], u["kdrag"][i], u["v_p"][i], u["accel"][i]))
+            with np.errstate(all="ignore"):  # (passive braking near a standstill: 0/0 or x/0)
+                brake = float(transient_duration(law, u["v0"][i], speed[i], u["kdrag"][i], u["v_p"][i],
+                                                 u["accel"][i]))
+            if math.isnan(brake):
+                brake = 0.0 if speed[i] >= u["v0"][i] else math.inf  # drag never brings it to a stop
             longest = max(longest, turn, brake)
         return longest
 

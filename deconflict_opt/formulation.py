@@ -17,6 +17,7 @@ structure (number of UAVs, which may turn, which may change speed) serves every 
 from __future__ import annotations
 
 import functools
+import math
 import threading
 import time
 from dataclasses import dataclass
@@ -300,7 +301,9 @@ class CompiledNLP:
 
     def unscaled(self, f_scaled: float, x: np.ndarray, p: np.ndarray) -> float:
         """The objective ``f`` from the value the solvers see (``f / scale`` plus the regularisation),
-        without evaluating it again."""
+        without evaluating it again; ``inf`` for a failed solve's non-finite point (it has no objective)."""
+        if not (math.isfinite(f_scaled) and np.all(np.isfinite(x))):
+            return math.inf
         return float(f_scaled - self.regularisation(x)) * float(p[-1])
 
     def regularisation(self, x):
