@@ -20,6 +20,7 @@ import functools
 import math
 import threading
 import time
+from collections import OrderedDict
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -431,15 +432,24 @@ class InstantaneousNLP(CompiledNLP):
         speed[list(s.speed)] = x[nt:]
         return theta, speed
 
-_BUILT: dict = {}
+MAX_BUILT = 64
+"""Structures whose NLPs one process keeps (least recently used dropped first): each holds its graphs and
+up to three IPOPT instances, about 100 MB for two dynamic UAVs, so an unbounded store grew a long campaign's
+workers past 11 GB. A dropped NLP is loaded again from the disk cache; only its solvers are rebuilt."""
+
+_BUILT: OrderedDict[object, CompiledNLP] = OrderedDict()
 
 
 def compiled(structure, build: type[CompiledNLP]) -> tuple[CompiledNLP, bool]:
     """The NLP of class ``build`` for a structure, built (or loaded from the cache across processes,
-    :meth:`CompiledNLP.cached`) on first use in this process; ``(nlp, built_now)``."""
+    :meth:`CompiledNLP.cached`) on first use in this process and kept among the :data:`MAX_BUILT` most
+    recently used; ``(nlp, built_now)``."""
     if structure in _BUILT:
+        _BUILT.move_to_end(structure)
         return _BUILT[structure], False
     nlp = _BUILT[structure] = build.cached(structure)
+    while len(_BUILT) > MAX_BUILT:
+        _BUILT.popitem(last=False)
     return nlp, True
 
 

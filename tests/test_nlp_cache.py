@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from deconflict_opt import nlp_cache
+from deconflict_opt import formulation, nlp_cache
 from deconflict_opt.dynamic_formulation import DynamicNLP, DynamicStructure
 from deconflict_opt.dynamics import MotionKind
 from deconflict_opt.formulation import CompiledNLP, InstantaneousNLP, Structure
@@ -161,3 +161,15 @@ def test_writes_leave_no_temporary_and_an_unwritable_cache_is_ignored(tmp_path, 
     monkeypatch.setenv(nlp_cache.ENV, str(tmp_path / "file"))
     nlp, built = _built(SMALL)
     assert built and float(nlp.objective([0.0, 0.0, 1.0], [0.0] * 11)) == 0.0
+
+
+def test_a_process_keeps_only_the_most_recently_used_nlps(cache, monkeypatch):
+    monkeypatch.setattr(formulation, "_BUILT", formulation.OrderedDict())
+    monkeypatch.setattr(formulation, "MAX_BUILT", 2)
+    a, b, c = SMALL, Structure(turn=(True, False), speed=(True, True)), Structure(turn=(False, True), speed=(True, False))
+    first, built = formulation.nlp_for(a)
+    assert built and formulation.nlp_for(b)[1] and formulation.nlp_for(a) == (first, False)  # a used last
+    assert formulation.nlp_for(c)[1]
+    assert list(formulation._BUILT) == [a, c]  # b, least recently used, was dropped
+    again, built = formulation.nlp_for(b)
+    assert built and again is not None and list(formulation._BUILT) == [c, b]
