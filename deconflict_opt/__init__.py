@@ -16,7 +16,7 @@ _EXPORTS = {
     "simulate": "flight.closed_loop", "plan": "flight.closed_loop",
     "Status": "status",
     "solve": "optimiser", "Method": "optimiser", "Weights": "options", "Limits": "options", "SolverOptions": "options",
-    "Resolution": "resolution", "Manoeuvre": "resolution",
+    "Resolution": "resolution", "Manoeuvre": "resolution", "Alternative": "resolution", "SpeedLaw": "dynamics",
     "NMI": "units", "KNOT": "units",
     "Scenario": "scenario", "load_encounter": "scenario", "load_scenario": "scenario",
     "DeconflictError": "errors", "InvalidInputError": "errors", "InvalidTypeError": "errors",

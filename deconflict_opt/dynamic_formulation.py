@@ -37,7 +37,7 @@ import casadi as ca
 import numpy as np
 
 from .closest_search import newton_search
-from .dynamics import Motion, MotionKind
+from .dynamics import Motion, MotionKind, SpeedLaw
 from .formulation import Buffered, CompiledNLP, SeparationRows, compiled
 
 UAV_PARAMETERS = ("x0", "y0", "k0", "v0", "omega", "tau", "kdrag", "v_p", "accel", "sigma",
@@ -80,7 +80,7 @@ class DynamicStructure(SeparationRows):
                 continue
             if kind.turns:
                 out += [(i, "theta"), (i, "t_turn")]
-            if kind.speed_law != "hold":
+            if kind.speed_law is not SpeedLaw.HOLD:
                 out += [(i, "v_e"), (i, "t_brake")]
             out.append((i, "t_exit"))
         return tuple(out) + WINDOW_VARIABLES

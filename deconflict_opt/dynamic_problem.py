@@ -20,7 +20,7 @@ import numpy as np
 
 from . import closest_search
 from .dynamic_formulation import UAV_PARAMETERS, DynamicStructure, dip_margin, dynamic_nlp_for
-from .dynamics import PASSIVE_FLOOR, SETTLE_LAGS, MotionKind, transient_duration
+from .dynamics import PASSIVE_FLOOR, SETTLE_LAGS, MotionKind, SpeedLaw, law_names, transient_duration
 from .errors import InvalidInputError
 from .formulation import SolveSetup, objective_scale, warm_choice
 from .options import Weights
@@ -28,7 +28,7 @@ from .options import Weights
 FEAS_TOL = 1e-9
 """Largest accepted constraint value (constraints are dimensionless: units of d² or relative speed)."""
 SPEED_TOL = 1e-9
-"""Relative speed change below which a start keeps the programme speed (speed law "hold")."""
+"""Relative speed change below which a start keeps the programme speed (:attr:`.SpeedLaw.HOLD`)."""
 ENTRY_CAP_SHARE = 0.8
 """The entry window is left unsampled when a start's entry transients take at most this share of the
 time before which no pair can close to d (their bound in the NLP is that whole time)."""
@@ -71,14 +71,11 @@ class ChoiceStart:
     theta: np.ndarray
     speed: np.ndarray
     sides: tuple[int, ...]
-    laws: tuple[str, ...]
+    laws: tuple[SpeedLaw, ...]
     values: dict | None = None
     """The start of the solver's variables, physical, by (UAV, name) (the windows' by (-1, name)): an
     answer's, with this θ and speed; a variable of the choice's NLP not among them starts as the guess."""
 
-
-LAW_NAMES = {"hold": "none", "active": "active", "passive": "passive", "ramp_down": "decel", "ramp_up": "accel"}
-"""Speed law -> the ``Manoeuvre.braking`` label."""
 
 
 def needs_dynamics(encounter) -> bool:
@@ -152,26 +149,26 @@ class DynamicModel:
         out.entry_cap = float(np.min((self.distance - d) / self.closing))
         return out
 
-    def law(self, i: int, speed: float) -> str:
+    def law(self, i: int, speed: float) -> SpeedLaw:
         """Speed law of UAV i for a start speed: braking (active when it can) down, the limit up."""
         u = self.problem.encounter.uavs[i]
         if not u.can_change_speed or (u.can_turn and abs(speed - u.speed) <= SPEED_TOL * max(1.0, u.speed)):
-            return "hold"  # (a UAV that may only change speed keeps that freedom: it may brake)
+            return SpeedLaw.HOLD  # (a UAV that may only change speed keeps that freedom: it may brake)
         if speed > u.speed * (1.0 + SPEED_TOL):
-            return "ramp_up"
-        return "active" if u.vehicle.braking is not None else "ramp_down"
+            return SpeedLaw.RAMP_UP
+        return SpeedLaw.ACTIVE if u.vehicle.braking is not None else SpeedLaw.RAMP_DOWN
 
-    def speed_laws(self, i: int) -> tuple[str, ...]:
-        """Every speed law UAV i may use. "hold" only when it has no other: the evasion speed of each
+    def speed_laws(self, i: int) -> tuple[SpeedLaw, ...]:
+        """Every speed law UAV i may use. Holding only when it has no other: the evasion speed of each
         other law may equal the programme speed, where its motion is the held one, so holding is a
         special case of each (and its optimum never below theirs)."""
         u, problem = self.problem.encounter.uavs[i], self.problem
         if not u.can_change_speed:
-            return ("hold",)
+            return (SpeedLaw.HOLD,)
         v0, lo, hi = problem.speed0[i], problem.speed_lo[i], problem.speed_hi[i]
-        down = (("active", "passive") if u.vehicle.braking is not None else ("ramp_down",)) if lo < v0 else ()
-        laws = down + (("ramp_up",) if hi > v0 else ())
-        return laws or ("hold",)
+        braking = (SpeedLaw.ACTIVE, SpeedLaw.PASSIVE) if u.vehicle.braking is not None else (SpeedLaw.RAMP_DOWN,)
+        laws = (braking if lo < v0 else ()) + ((SpeedLaw.RAMP_UP,) if hi > v0 else ())
+        return laws or (SpeedLaw.HOLD,)
 
     def course_intervals(self, i: int) -> tuple[tuple[float, float], ...]:
         """UAV i's course-change intervals (rad), one per discrete choice of course window and turn
@@ -201,7 +198,7 @@ class DynamicModel:
             for law in self.speed_laws(i):
                 if law != laws[i]:
                     new = laws[:i] + (law,) + laws[i + 1:]
-                    out.append(start(f"{names[i]} speed law {law}", theta, self.fitted_speed(i, law, speed), sides, new))
+                    out.append(start(f"{names[i]} speed law {law.value}", theta, self.fitted_speed(i, law, speed), sides, new))
             here = self.interval_of(i, theta[i])
             for interval in self.course_intervals(i):
                 if interval != here:
@@ -241,7 +238,7 @@ class DynamicModel:
                 for i, law in enumerate(laws):
                     v = self.fitted_speed(i, law, v)
                 for sides in itertools.product((1, 2), repeat=rows):
-                    out.append(ChoiceStart(f"every choice: sides {sides}, laws {laws}", np.array(thetas), v,
+                    out.append(ChoiceStart(f"every choice: sides {sides}, laws {law_names(laws)}", np.array(thetas), v,
                                            sides, laws))
         return out
 
@@ -281,18 +278,18 @@ class DynamicModel:
             out.append((f"{'left' if left else 'right'}, mirrored {math.degrees(mirrored):.3g}°", mirrored))
         return out
 
-    def fitted_speed(self, i: int, law: str, speed) -> np.ndarray:
+    def fitted_speed(self, i: int, law: SpeedLaw, speed) -> np.ndarray:
         """``speed`` with UAV i's evasion speed moved into the range of a speed law (the bounds of
         :meth:`setup` clip it too; here the law itself is told apart: the held speed is on every range)."""
         v0 = self.problem.speed0[i]
         out = np.array(speed, dtype=float)
-        if law == "ramp_up":
+        if law is SpeedLaw.RAMP_UP:
             out[i] = max(out[i], v0)
-        elif law == "passive":
+        elif law is SpeedLaw.PASSIVE:
             out[i] = min(max(out[i], PASSIVE_FLOOR * v0), v0)
-        elif law != "hold":
+        elif law is not SpeedLaw.HOLD:
             out[i] = min(out[i], v0)
-        if law not in ("hold", "ramp_up") and out[i] >= v0:  # (a braking law at V_e = V0 is flat in V_e)
+        if law not in (SpeedLaw.HOLD, SpeedLaw.RAMP_UP) and out[i] >= v0:  # (a braking law at V_e = V0 is flat in V_e)
             out[i] = max(PASSIVE_FLOOR, 1.0 - LAW_START_STEP) * v0
         return out
 
@@ -310,7 +307,8 @@ class DynamicModel:
         warm data) of the same structure gives the start, the final legs' sides and the objective scale.
         """
         problem = self.problem
-        laws = tuple(self.law(i, s) for i, s in enumerate(speed)) if laws is None else tuple(laws)
+        laws = tuple(self.law(i, s) for i, s in enumerate(speed)) if laws is None else \
+            tuple(SpeedLaw(law) for law in laws)
         structure = DynamicStructure(self.kinds(laws), len(problem.zones),
                                      entry_samples=bool(self._entry_duration(theta, speed, laws) > ENTRY_CAP_SHARE * self.entry_cap))
         t = time.perf_counter()
@@ -370,9 +368,9 @@ class DynamicModel:
             return (max(lo, 0.0), hi, theta[i]) if sigma[i] > 0 else (lo, min(hi, 0.0), theta[i])
         if name == "v_e":
             v0, lo, hi = problem.speed0[i], problem.speed_lo[i], problem.speed_hi[i]
-            if laws[i] == "ramp_up":
+            if laws[i] is SpeedLaw.RAMP_UP:
                 return v0, hi, speed[i]
-            floor = PASSIVE_FLOOR * v0 if laws[i] == "passive" else 0.0
+            floor = PASSIVE_FLOOR * v0 if laws[i] is SpeedLaw.PASSIVE else 0.0
             return max(lo, floor), min(hi, v0), speed[i]
         return 0.0, math.inf, 0.0  # onsets, exits and windows (the last two placed by _exit_guess)
 

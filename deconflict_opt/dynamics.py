@@ -43,6 +43,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from enum import StrEnum
+
 import casadi as ca
 import numpy as np
 
@@ -52,12 +54,40 @@ TAIL_BREAKS = (1.0, 3.0, 8.0, SETTLE_LAGS)
 """Kinks, in lags after each turn-command switch, that split the exponential tail for the quadrature."""
 GAUSS_POINTS = 6
 """Gauss-Legendre points per kink-free interval."""
-SPEED_LAWS = ("hold", "active", "passive", "ramp_down", "ramp_up")
-"""How the speed reaches ``V_e``: unchanged, the two braking laws, or at the acceleration limit."""
 PASSIVE_FLOOR = 0.1
 """Passive braking only approaches 0 asymptotically: its evasion speed is at least this × V0."""
 
 _XI, _WEIGHTS = np.polynomial.legendre.leggauss(GAUSS_POINTS)
+
+
+class SpeedLaw(StrEnum):
+    """How a UAV's speed reaches its evasion speed ``V_e``."""
+
+    HOLD = "hold"
+    """Unchanged: ``V_e = V0``."""
+    ACTIVE = "active"
+    """Braking by drag and reverse thrust (:func:`.braking.active`)."""
+    PASSIVE = "passive"
+    """Braking by drag alone (:func:`.braking.passive`); ``V_e`` at least :data:`PASSIVE_FLOOR` × V0."""
+    RAMP_DOWN = "ramp_down"
+    """Slowing at the acceleration limit (a vehicle without a braking model)."""
+    RAMP_UP = "ramp_up"
+    """Speeding up at the acceleration limit."""
+
+    @property
+    def brakes(self) -> bool:
+        """One of the two braking laws."""
+        return self in (SpeedLaw.ACTIVE, SpeedLaw.PASSIVE)
+
+    @property
+    def braking(self) -> str:
+        """The law as :attr:`.Manoeuvre.braking` reports it."""
+        return {SpeedLaw.HOLD: "none", SpeedLaw.RAMP_DOWN: "decel", SpeedLaw.RAMP_UP: "accel"}.get(self, self.value)
+
+
+def law_names(laws) -> str:
+    """Speed laws as a label reads them: ``('active', 'hold')``."""
+    return str(tuple(SpeedLaw(law).value for law in laws))
 
 
 @dataclass(frozen=True)
@@ -70,42 +100,47 @@ class MotionKind:
         The UAV may turn (its course change and turn onset are decision variables).
     lagged : bool
         Its turn rate has a first-order lag (``τ > 0``).
-    speed_law : str
-        One of :data:`SPEED_LAWS`; anything but "hold" makes the evasion speed and the braking onset
-        decision variables.
+    speed_law : SpeedLaw
+        Anything but :attr:`SpeedLaw.HOLD` makes the evasion speed and the braking onset decision
+        variables (its value as a string is accepted and converted).
     """
 
     turns: bool
     lagged: bool
-    speed_law: str
+    speed_law: SpeedLaw
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "speed_law", SpeedLaw(self.speed_law))  # (one repr, one cache key)
 
     @property
     def manoeuvres(self) -> bool:
-        return self.turns or self.speed_law != "hold"
+        return self.turns or self.speed_law is not SpeedLaw.HOLD
 
 
-def speed_transient(law: str, v0, s, kdrag, v_p, accel):
+def speed_transient(law: SpeedLaw, v0, s, kdrag, v_p, accel):
     """Speed ``s`` seconds after the onset (``0 <= s <=`` :func:`transient_duration`)."""
-    if law == "active":
+    law = SpeedLaw(law)  # (a string is accepted)
+    if law is SpeedLaw.ACTIVE:
         r, phi = v0 / v_p, kdrag * v_p * s
         tan_phi = ca.tan(phi)
         return v_p * (r - tan_phi) / (1.0 + r * tan_phi)  # v_p tan(atan(V0/v_p) - k v_p s)
-    if law == "passive":
+    if law is SpeedLaw.PASSIVE:
         return v0 / (1.0 + kdrag * v0 * s)
-    if law == "ramp_down":
+    if law is SpeedLaw.RAMP_DOWN:
         return v0 - accel * s
-    if law == "ramp_up":
+    if law is SpeedLaw.RAMP_UP:
         return v0 + accel * s
     return v0
 
 
-def transient_duration(law: str, v0, v_e, kdrag, v_p, accel):
+def transient_duration(law: SpeedLaw, v0, v_e, kdrag, v_p, accel):
     """Seconds from the onset until the speed reaches ``v_e`` (``kdrag = μ/m``)."""
-    if law == "active":
+    law = SpeedLaw(law)  # (a string is accepted)
+    if law is SpeedLaw.ACTIVE:
         return ca.atan((v0 - v_e) * v_p / (v_p * v_p + v0 * v_e)) / (kdrag * v_p)
-    if law == "passive":
+    if law is SpeedLaw.PASSIVE:
         return (v0 - v_e) / (kdrag * v0 * v_e)
-    if law in ("ramp_down", "ramp_up"):
+    if law in (SpeedLaw.RAMP_DOWN, SpeedLaw.RAMP_UP):
         return ca.fabs(v0 - v_e) / accel
     return 0.0 * v0
 
@@ -145,10 +180,10 @@ class Motion:
         law = kind.speed_law
         self.t_b, self.t_k = t_brake, t_turn
         self.brake_time = transient_duration(law, v0, v_e, par["kdrag"], par["v_p"], par["accel"])
-        self.return_time = ca.fabs(v0 - v_e) / par["accel"] if law != "hold" else 0.0
+        self.return_time = ca.fabs(v0 - v_e) / par["accel"] if law is not SpeedLaw.HOLD else 0.0
         entry = self._course_kinks(t_turn) if kind.turns else []
         exit_ = self._course_kinks(t_exit) if kind.turns else [t_exit]
-        if law != "hold":
+        if law is not SpeedLaw.HOLD:
             entry = _insert(_insert(entry, t_brake), t_brake + self.brake_time) if entry else \
                 [t_brake, t_brake + self.brake_time]
             exit_ = _insert(exit_, t_exit + self.return_time)
@@ -192,7 +227,7 @@ class Motion:
         """Speed (m/s) at time t (``phase`` as for :meth:`course`)."""
         p, law = self.par, self.kind.speed_law
         v0 = p["v0"]
-        if law == "hold":
+        if law is SpeedLaw.HOLD:
             return v0 + 0.0 * t
         s = ca.fmin(ca.fmax(t - self.t_b, 0.0), self.brake_time)
         braking = speed_transient(law, v0, s, p["kdrag"], p["v_p"], p["accel"])

@@ -28,6 +28,7 @@ import casadi as ca
 import numpy as np
 
 from . import nlp_cache
+from .dynamics import SpeedLaw
 from .options import OWN_RULES, SolverOptions
 
 
@@ -94,7 +95,7 @@ class SolveSetup:
     lbx: np.ndarray
     ubx: np.ndarray
     key: tuple
-    laws: tuple[str, ...] = ()
+    laws: tuple[SpeedLaw, ...] = ()
     scale: np.ndarray | None = None
 
 

@@ -27,7 +27,7 @@ from .angles import FULL_CIRCLE, arcs_complement, arcs_contain, arcs_intersectio
 from .encounter import Encounter
 from .errors import InvalidInputError, InvalidTypeError
 from .dynamic_problem import ChoiceStart, DynamicModel, needs_dynamics
-from .dynamics import PASSIVE_FLOOR
+from .dynamics import PASSIVE_FLOOR, SpeedLaw, law_names
 from .backends import BackendResult
 from .budget import Budget
 from .formulation import Parameters, SolveSetup, Structure, nlp_for, objective_scale, warm_choice
@@ -555,15 +555,13 @@ def dynamic_resolution(problem, motion, objective, stats, alternatives, warm=Non
     """The Resolution of a dynamic answer (``motion``: :meth:`.DynamicModel.motion`'s commands, with the
     ``closest`` approaches of :meth:`.DynamicModel.closest`); separations as planned (``verify()`` flies
     them independently)."""
-    from .dynamic_problem import LAW_NAMES
-
     enc = problem.encounter
     manoeuvres = []
     for i, u in enumerate(enc.uavs):
         theta = float(motion["theta"][i])
         course = u.course_deg if theta == 0.0 else float((u.course_deg + math.degrees(theta)) % 360.0)
         manoeuvres.append(Manoeuvre(u.name, course, float(motion["v_e"][i]), float(motion["t_turn"][i]),
-                                    float(motion["t_brake"][i]), LAW_NAMES[motion["laws"][i]],
+                                    float(motion["t_brake"][i]), motion["laws"][i].braking,
                                     float(motion["t_exit"][i]), float(wrap_pm180_deg(math.degrees(theta)))))
     names = problem.names
     distance, when = motion["closest"]
@@ -678,7 +676,7 @@ class _Search:
         status = res.status
         if status is Status.OPTIMAL and not ok:
             status = Status.NUMERICAL_ERROR  # the solver's word is not the evidence
-        self.tried.append(Alternative(label, sides, res.objective, status))
+        self.tried.append(Alternative(label, sides, res.objective, status, setup.laws))
         if status is Status.OPTIMAL:
             self.answers.append(Answer(res.objective, motion, res, sides, setup))
         best = self.best()
@@ -723,15 +721,15 @@ class _DynamicSearch(_Search):
         self.limit = len(self.tried) + MAX_REFINEMENTS
         if best is not None:  # every braking mode of the UAVs that brake, at the best answer's sides
             motion, sides, setup = best.motion, best.sides, best.setup
-            braking = [i for i, law in enumerate(setup.laws) if law in ("active", "passive")]
+            braking = [i for i, law in enumerate(setup.laws) if law.brakes]
             theta = motion["theta"]
             speed = np.maximum(motion["v_e"], PASSIVE_FLOOR * self.problem.speed0)
-            for modes in itertools.product(("active", "passive"), repeat=len(braking)):
+            for modes in itertools.product((SpeedLaw.ACTIVE, SpeedLaw.PASSIVE), repeat=len(braking)):
                 laws = list(setup.laws)
                 for i, mode in zip(braking, modes):
                     laws[i] = mode
                 if tuple(laws) != setup.laws:
-                    self.attempt(f"braking {', '.join(modes)}", theta, speed, dict(enumerate(sides)), False, laws)
+                    self.attempt(f"braking {', '.join(m.value for m in modes)}", theta, speed, dict(enumerate(sides)), False, laws)
             # the exit's timing has local optima (an early exit bound by the exit window's samples, a
             # late one by the evasion legs' cone): the cheapest choice again with earlier and later
             # exits, the next cheapest with the earliest; then the restarts of the best (:meth:`restart_round`)
@@ -764,7 +762,7 @@ class _DynamicSearch(_Search):
         names, turns = self.problem.names, self.problem.structure.turn
         for choice in choices:
             directions = [f"{name} {'left' if t < 0.0 else 'right'}" for name, t, may in zip(names, choice.theta, turns) if may]
-            label = f"screen: sides {choice.sides}, {', '.join(directions) or 'no turns'}, laws {choice.laws}"
+            label = f"screen: sides {choice.sides}, {', '.join(directions) or 'no turns'}, laws {law_names(choice.laws)}"
             starts = [(choice, "nearest", 1.0)] + [(self.model.random_start(choice, rng, SCREEN_MAX_TURN),
                                                     f"random {k + 1}", float(rng.uniform(0.5, 2.0)))
                                                    for k in range(SCREEN_RANDOM_STARTS)]

@@ -10,6 +10,7 @@ from functools import cached_property
 import numpy as np
 
 from .angles import arcs_contain
+from .dynamics import SpeedLaw
 from .encounter import UAV, Encounter
 from .status import Status
 
@@ -101,12 +102,27 @@ class SolverStats:
 
 @dataclass(frozen=True)
 class Alternative:
-    """One enumerated discrete choice: the passing side of every pair, and what it gave."""
+    """One enumerated discrete choice: the passing side of every pair, and what it gave.
+
+    Attributes
+    ----------
+    label : str
+        What was tried (the choice and the kind of start).
+    sides : tuple of int
+        Passing side of every pair and zone row (1 or 2).
+    objective : float
+        The solve's objective (``inf`` when it failed).
+    status : Status
+        The solve's status, after the search's own checks of the answer.
+    speed_laws : tuple of SpeedLaw
+        Speed law of every UAV in the dynamic model (empty in the instantaneous one).
+    """
 
     label: str
     sides: tuple[int, ...]
     objective: float
     status: Status
+    speed_laws: tuple[SpeedLaw, ...] = ()
 
 
 @dataclass(frozen=True)

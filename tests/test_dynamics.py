@@ -17,7 +17,7 @@ import deconflict_opt as dc
 from deconflict_opt.cli import EXAMPLES
 from deconflict_opt.dynamic_formulation import dip_margin
 from deconflict_opt.dynamic_problem import BARELY_TURNS, OTHER_WAY_ONSETS
-from deconflict_opt.dynamics import SPEED_LAWS, Motion, MotionKind
+from deconflict_opt.dynamics import Motion, MotionKind, SpeedLaw
 from deconflict_opt.errors import InvalidInputError
 from deconflict_opt.resolution import Manoeuvre
 from deconflict_opt.simulation import fly
@@ -36,7 +36,7 @@ def _planned(kind, values, commands):
     return lambda time: [np.array(v).ravel() for v in f(commands, [values[n] for n in NAMES], time)]
 
 
-CASES = [(model, law) for model in ("paper", "multirotor", "fixed_wing") for law in SPEED_LAWS]
+CASES = [(model, law) for model in ("paper", "multirotor", "fixed_wing") for law in SpeedLaw]
 
 
 @pytest.mark.parametrize("model,law", CASES)
@@ -163,6 +163,15 @@ def test_speed_only_manoeuvre_enumerates_braking_modes():
     assert any(m.braking in ("active", "passive") for m in res.manoeuvres)
     assert any(a.label.startswith("braking") for a in res.alternatives)
     assert res.verify().ok
+    # every combination lists its speed laws, typed; the answer's is the cheapest optimal one's
+    assert all(len(a.speed_laws) == 2 and all(isinstance(law, dc.SpeedLaw) for law in a.speed_laws)
+               for a in res.alternatives)
+    best = min((a for a in res.alternatives if a.status is dc.Status.OPTIMAL), key=lambda a: a.objective)
+    assert best.objective == res.objective
+    held = [abs(m.speed - u.speed) <= 1e-9 * u.speed for m, u in zip(res.manoeuvres, enc.uavs)]
+    assert [m.braking for m in res.manoeuvres] == ["none" if h else LAW_LABEL[law]
+                                                    for h, law in zip(held, best.speed_laws)]
+    assert {dc.SpeedLaw.ACTIVE, dc.SpeedLaw.PASSIVE} <= {law for a in res.alternatives for law in a.speed_laws}
 
 
 def test_mixing_ideal_and_real_vehicles_is_refused(fig7):

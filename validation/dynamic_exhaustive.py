@@ -50,7 +50,7 @@ from scipy.optimize import minimize
 
 from deconflict_opt import Encounter, Limits, Weights
 from deconflict_opt.dynamic_problem import DynamicModel
-from deconflict_opt.dynamics import PASSIVE_FLOOR
+from deconflict_opt.dynamics import PASSIVE_FLOOR, SpeedLaw, law_names
 from deconflict_opt.optimiser import Problem, dynamic_resolution
 from deconflict_opt.resolution import SolverStats
 from validation.dynamic_reference import (METHODS, Answer, answer, case_encounter, no_dearer,
@@ -78,11 +78,11 @@ class Choice:
 
     sides: tuple[int, ...]
     intervals: tuple[tuple[float, float] | None, ...]
-    laws: tuple[str, ...]
+    laws: tuple[SpeedLaw, ...]
 
     def label(self, names: list[str]) -> str:
         turns = ", ".join(f"{n} {'left' if c[1] <= 0.0 else 'right'}" for n, c in zip(names, self.intervals) if c)
-        return f"sides {self.sides}; {turns or 'no turns'}; laws {self.laws}"
+        return f"sides {self.sides}; {turns or 'no turns'}; laws {law_names(self.laws)}"
 
 
 @dataclass(frozen=True)
@@ -116,15 +116,15 @@ def choices(model: DynamicModel) -> list[Choice]:
             for chosen in itertools.product(*intervals) for law in itertools.product(*laws)]
 
 
-def law_range(model: DynamicModel, i: int, law: str) -> tuple[float, float]:
+def law_range(model: DynamicModel, i: int, law: SpeedLaw) -> tuple[float, float]:
     """The evasion speeds UAV i may reach by a speed law."""
     problem = model.problem
     v0, lo, hi = problem.speed0[i], problem.speed_lo[i], problem.speed_hi[i]
-    if law == "ramp_up":
+    if law is SpeedLaw.RAMP_UP:
         return v0, hi
-    if law == "passive":
+    if law is SpeedLaw.PASSIVE:
         return max(lo, PASSIVE_FLOOR * v0), v0
-    if law == "hold":
+    if law is SpeedLaw.HOLD:
         return v0, v0
     return lo, v0
 
@@ -136,7 +136,7 @@ def start_motion(model: DynamicModel, choice: Choice, rng: np.random.Generator |
     for i, (interval, law) in enumerate(zip(choice.intervals, choice.laws)):
         lo_v, hi_v = law_range(model, i, law)
         if rng is None:  # (a braking law at V_e = V0 has a transient of no length: start just below)
-            speed[i] = hi_v if law == "ramp_up" else max(lo_v, min(hi_v, 0.98 * speed[i]))
+            speed[i] = hi_v if law is SpeedLaw.RAMP_UP else max(lo_v, min(hi_v, 0.98 * speed[i]))
         else:
             speed[i] = rng.uniform(lo_v, hi_v)
         if interval is not None:
@@ -271,7 +271,7 @@ def row(case: Case) -> list:
     b = r.best
     return [case.seed, case.n, case.vehicle, case.variant, case.method, s.status.value, f"{s.objective:.12g}",
             s.verified, f"{s.seconds:.2f}", "" if b is None else f"{b.objective:.12g}",
-            "" if b is None else f"{b.choice.sides} {b.choice.laws} {b.choice.intervals}", "" if b is None else b.start,
+            "" if b is None else f"{b.choice.sides} {law_names(b.choice.laws)} {b.choice.intervals}", "" if b is None else b.start,
             r.combinations, r.solves, r.counted, f"{r.seconds:.2f}", f"{case.ratio:.9g}", case.passed, s.manoeuvre,
             "" if b is None else b.manoeuvre]
 
