@@ -73,6 +73,11 @@ MAX_SCREEN_CHOICES = 64
 is no screen yet (three UAVs that may turn and brake have 512: a bound that excludes most is needed)."""
 POLISHED_CHOICES = 3
 """The screen's cheapest choices (below the best answer before it) solved again by the chosen method."""
+RESCALE_BELOW = 1e-2
+"""An instantaneous answer whose objective is below this share of the scale it was solved at is solved again
+at its own scale (:meth:`_Search.rescaled`)."""
+RESCALE_ROUNDS = 3
+"""Re-solves at a new scale, at most, in a row."""
 NEIGHBOUR_ROUNDS = 4
 """Rounds of the search over the discrete choices next to the best answer's (:meth:`_DynamicSearch.neighbour_round`):
 another round follows one that found a cheaper optimum, from that one."""
@@ -609,7 +614,25 @@ class _Search:
                              {**first.forced, worst: side}, False)
         if not self.answers and not self.budget.exhausted():
             self.rescue(starts)
-        return self.best()
+        return self.rescaled()
+
+    def rescaled(self) -> Answer | None:
+        """The best answer, solved again from itself with the objective over the answer's own size when it
+        ended far below the scale it was solved at (:data:`RESCALE_BELOW`): the solvers' stopping tests
+        are relative to that scale, so that directions of tiny weight looked flat (weights 1e-12 on the
+        courses and 1 on the speeds: IPOPT stopped on a speed change, hundreds of times too costly)."""
+        best = self.best()
+        for _ in range(RESCALE_ROUNDS):
+            if best is None or not 0.0 < best.objective < RESCALE_BELOW * best.setup.p[-1]:
+                break
+            p = best.setup.p.copy()
+            p[-1] = best.objective  # (not objective_scale's floor: tiny weights give tiny optima, the case here)
+            k, speed = best.motion
+            self.attempt(f"rescaled to {p[-1]:.3g}", wrap_pi(k - self.problem.course0), speed,
+                         dict(enumerate(best.sides)), True,
+                         previous={"key": (best.sides, best.setup.key), "x": best.result.x, "p": p})
+            best = self.best()
+        return best
 
     def best(self) -> Answer | None:
         """The cheapest answer so far, or None."""
@@ -715,6 +738,10 @@ class _DynamicSearch(_Search):
         self.model = model
         self.recovered: Recovery | None = None
         """When no manoeuvre keeps the required distances: the largest share of them one kept (:meth:`continuation`)."""
+
+    def rescaled(self) -> Answer | None:
+        """The best answer as it is: the dynamic model's refinements re-solve it from its own solution."""
+        return self.best()
 
     def run(self, starts):
         best = super().run(starts) or self.every_side(starts) or self.continuation(starts)

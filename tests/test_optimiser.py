@@ -448,3 +448,16 @@ def test_sqp_leaves_a_saddle_point_along_its_negative_curvature(escapes, monkeyp
     else:
         assert res.objective == pytest.approx(-1.0, abs=1e-12)
         assert res.x[0] == pytest.approx(0.0, abs=1e-9) and abs(res.x[1]) == 1.0
+
+
+@pytest.mark.parametrize("method,rel", [("ipopt", 1e-5), ("sqp", 1e-9)])
+def test_a_tiny_course_weight_beside_a_unit_speed_weight_still_gives_the_course_optimum(method, rel):
+    # courses 1e12 times cheaper than speeds: the optimum turns only (a speed change would save ~1e-24),
+    # the analytic nearest courses' cost times the weight. At the start's objective scale the course
+    # directions look flat to the solvers' stopping tests: the answer is solved again at its own scale
+    ref = nearest_safe_courses(FIG7)
+    r = solve(Encounter.from_pair(FIG7, IDEAL), method=method, weights=Weights(course=TINY, speed=1.0))
+    assert r.status is Status.OPTIMAL, r.reason
+    assert r.objective == pytest.approx(TINY * math.radians(ref.cost) ** 2, rel=rel)
+    assert all(abs(m.speed - u.speed) <= 1e-6 * u.speed for m, u in zip(r.manoeuvres, r.encounter.uavs))
+    assert r.verify().ok
