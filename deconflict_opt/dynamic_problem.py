@@ -14,7 +14,7 @@ import copy
 import itertools
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -60,6 +60,49 @@ def _lowest_minima(values, count: int = 2):
     mask = np.zeros(flat.shape, dtype=bool)
     mask[rows, lowest] = np.isfinite(flat[rows, lowest])
     return mask.reshape(values.shape)
+
+
+@dataclass(frozen=True)
+class Approaches:
+    """Closest approaches of the separation rows (pairs, then keep-out zones), in row order (or
+    row × sample: a window's samples)."""
+
+    distance: np.ndarray
+    """Least distance (m)."""
+    time: np.ndarray
+    """When it is reached (s)."""
+
+
+@dataclass(frozen=True)
+class PlannedMotion:
+    """A solution of one discrete choice's NLP, read by :meth:`DynamicModel.motion`: every UAV's commands
+    (arrays over the UAVs, in the encounter's order; a UAV without the variable holds its programme) and
+    what the NLP's report says of them."""
+
+    theta: np.ndarray
+    """Course change (rad)."""
+    v_e: np.ndarray
+    """Evasion speed (m/s)."""
+    t_turn: np.ndarray
+    """Turn onset (s)."""
+    t_brake: np.ndarray
+    """Onset of the speed change (s)."""
+    t_exit: np.ndarray
+    """Start of the exit section (s; ``inf`` for a UAV that does not manoeuvre)."""
+    time_loss: np.ndarray
+    """Time lost along the programme track (s)."""
+    offset: np.ndarray
+    """Lateral offset from the programme track after the exit (m)."""
+    laws: tuple[SpeedLaw, ...]
+    """Speed law of every UAV."""
+    closest: Approaches
+    """Each row's closest approach: the report's candidates, refined by :meth:`DynamicModel.closest`."""
+    samples: Approaches = field(repr=False)
+    """Each row's distances at the window samples, (row, sample)."""
+    anchors: np.ndarray = field(repr=False)
+    """The straight legs' anchors that the closest-approach searches start from."""
+    x: np.ndarray = field(repr=False)
+    """The solver's variables (scaled) it was read from."""
 
 
 @dataclass(frozen=True)
@@ -181,18 +224,18 @@ class DynamicModel:
             out += [(max(lo, 0.0), hi)] if hi >= 0.0 else []
         return tuple(out)
 
-    def neighbours(self, setup: SolveSetup, motion: dict, sides: tuple[int, ...]) -> list[ChoiceStart]:
+    def neighbours(self, setup: SolveSetup, motion: PlannedMotion, sides: tuple[int, ...]) -> list[ChoiceStart]:
         """Starts of the discrete choices one change away from an answer's (its ``setup``, ``motion``
         and passing ``sides``): another speed law of one UAV, another course interval (direction or
         window) of one UAV (with the answer's sides, and with the sides its start is beyond), the other
         side of one row; each from the answer's motion made to fit, and
         from the answer's solution (exits and windows too) where the choice has the same variables."""
-        theta, speed, laws = motion["theta"], motion["v_e"], tuple(setup.laws)
+        theta, speed, laws = motion.theta, motion.v_e, tuple(setup.laws)
         names = self.problem.names
         out = []
 
         def start(label, theta, speed, sides, new):
-            return ChoiceStart(label, theta, speed, sides, new, self.named(setup, motion["x"], theta, speed))
+            return ChoiceStart(label, theta, speed, sides, new, self.named(setup, motion.x, theta, speed))
 
         for i in range(self.n):
             for law in self.speed_laws(i):
@@ -222,10 +265,10 @@ class DynamicModel:
         out.update({(i, "v_e"): float(speed[i]) for i in range(self.n)})
         return out
 
-    def every_choice(self, motion: dict) -> list[ChoiceStart]:
+    def every_choice(self, motion: PlannedMotion) -> list[ChoiceStart]:
         """A start of every combination of passing sides, course intervals and speed laws, from an answer's
         ``motion`` made to fit each (:meth:`neighbours`' moves, all at once)."""
-        theta, speed = motion["theta"], motion["v_e"]
+        theta, speed = motion.theta, motion.v_e
         per_uav_theta = [[theta[i]] if not self.course_intervals(i) else
                          [self.interval_starts(c, theta[i])[0][1] for c in self.course_intervals(i)]
                          for i in range(self.n)]
@@ -406,7 +449,7 @@ class DynamicModel:
         out = self._tight(setup, x)
         return None if np.allclose(out[-3:], x[-3:], rtol=1e-9, atol=1e-12) else out
 
-    def restarts(self, setup: SolveSetup, motion: dict) -> list:
+    def restarts(self, setup: SolveSetup, motion: PlannedMotion) -> list:
         """Labelled starts ``(label, x, theta)`` near an answer (its ``motion``), each in another basin:
         ``x`` the solver's start (None when it would not differ from the answer's), ``theta`` the course
         changes that choose the course windows (None: the answer's). An exit can settle where the exit
@@ -415,13 +458,13 @@ class DynamicModel:
         From such a start the solvers often reach a cheaper optimum that no guess led to: with the exits
         moved (:data:`EXIT_MOVES`), with the entry window longer, and with a UAV that barely turns
         turning the other way (:meth:`other_ways`)."""
-        x = motion["x"]
+        x = motion.x
         out = [(f"exits {toward} × {factor:g}", self.moved_exits(setup, x, toward, factor), None)
                for toward, factor in EXIT_MOVES]
         out.append(("entry window longer", self.longer_entry_window(setup, x), None))
         return out + self.other_ways(setup, motion)
 
-    def other_ways(self, setup: SolveSetup, motion: dict) -> list:
+    def other_ways(self, setup: SolveSetup, motion: PlannedMotion) -> list:
         """``(label, x, theta)`` of each UAV that turns by less than :data:`BARELY_TURNS` where its course
         window holds both directions: turning the other way, a choice of another NLP (its window's other
         side; θ = 0 is on both, and a start's θ = 0 chose the right), from θ = 0 with its turn onset as it
@@ -430,7 +473,7 @@ class DynamicModel:
         encounters 7e-5 to 22 % cheaper. At θ = 0 the onset moves nothing but the entry window's end, so
         that a solve from an onset at 0 can stay at θ = 0 where a later turn pays (seed 201: a turn by
         0.008° at 45 s)."""
-        x, theta = motion["x"], motion["theta"]
+        x, theta = motion.x, motion.theta
         out = []
         for k, (i, name) in enumerate(setup.nlp.structure.variables):
             if name != "t_turn" or abs(theta[i]) >= BARELY_TURNS:
@@ -478,31 +521,30 @@ class DynamicModel:
                              float(np.max(report["exit_end"])) / self.time_scale])
         return out
 
-    def motion(self, setup: SolveSetup, x) -> tuple[bool, dict]:
+    def motion(self, setup: SolveSetup, x) -> tuple[bool, PlannedMotion]:
         """Whether every constraint holds at x (re-evaluated here: the solver's word is not the
-        evidence), and the per-UAV commands of x: course change, speed, onsets, exit, law; the report."""
+        evidence), and the per-UAV commands of x with its report."""
         problem, structure = self.problem, setup.nlp.structure
-        out = {name: np.zeros(self.n) for name in ("theta", "t_turn", "t_brake")}
-        out["v_e"] = problem.speed0.copy()
-        out["t_exit"] = np.full(self.n, math.inf)
+        commands = {name: np.zeros(self.n) for name in ("theta", "t_turn", "t_brake")}
+        commands["v_e"] = problem.speed0.copy()
+        commands["t_exit"] = np.full(self.n, math.inf)
         for k, (i, name) in enumerate(structure.variables):
             if i >= 0:
-                out[name][i] = x[k] * setup.scale[k]
+                commands[name][i] = x[k] * setup.scale[k]
         report = setup.nlp.report.named(x, setup.p)
+        per_uav = {}
         for key in ("time_loss", "offset"):
-            out[key] = np.zeros(self.n)
-            out[key][list(structure.moving)] = report[key].ravel()
-        out["laws"] = setup.laws
-        out["closest"] = (report["closest_distance"].ravel(),  # per row: the report's candidates
-                          report["closest_time"].ravel())
-        out["x"] = x
-        out["samples"] = (np.atleast_2d(report["sample_distance"]),  # (row, sample)
-                          np.atleast_2d(report["sample_time"]))
-        out["anchors"] = report["anchors"].ravel()
+            per_uav[key] = np.zeros(self.n)
+            per_uav[key][list(structure.moving)] = report[key].ravel()
+        motion = PlannedMotion(**commands, **per_uav, laws=setup.laws, x=x,
+                               closest=Approaches(report["closest_distance"].ravel(), report["closest_time"].ravel()),
+                               samples=Approaches(np.atleast_2d(report["sample_distance"]),
+                                                  np.atleast_2d(report["sample_time"])),
+                               anchors=report["anchors"].ravel())
         g = report["g"].ravel()
-        return bool(np.all(np.isfinite(g))) and float(np.max(g, initial=-1.0)) <= FEAS_TOL, out
+        return bool(np.all(np.isfinite(g))) and float(np.max(g, initial=-1.0)) <= FEAS_TOL, motion
 
-    def closest(self, setup: SolveSetup, motion: dict) -> tuple[np.ndarray, np.ndarray]:
+    def closest(self, setup: SolveSetup, motion: PlannedMotion) -> Approaches:
         """Each row's closest approach in the plan: the report's candidates (the window samples and the
         straight legs' exact closest points), and a safeguarded Newton search for the time the distance
         is least from each of the row's two lowest local minima among its window samples, within one
@@ -511,13 +553,13 @@ class DynamicModel:
         back), and from the latest command switch of its UAVs inside the window (:meth:`_switches`). A
         search whose samples, less the dip bound, stay above the report's best is skipped: it cannot be
         lower. All searches of a window run in one compiled function (:mod:`.closest_search`)."""
-        nlp, x = setup.nlp, motion["x"]
+        nlp, x = setup.nlp, motion.x
         structure = nlp.structure
-        distance, when = (a.copy() for a in motion["closest"])
+        distance, when = motion.closest.distance.copy(), motion.closest.time.copy()
         count = structure.samples + 1
         windows = ("entry", "exit") if structure.entry_samples else ("exit",)
         shape = (len(structure.rows), len(windows), count)
-        sample_d, sample_t = (a.reshape(shape) for a in motion["samples"])
+        sample_d, sample_t = motion.samples.distance.reshape(shape), motion.samples.time.reshape(shape)
         steps = (sample_t[..., -1] - sample_t[..., 0]) / structure.samples
         minima = _lowest_minima(sample_d)
         searches = {phase: [] for phase in windows}
@@ -539,11 +581,11 @@ class DynamicModel:
         for (q, w), switch in self._switches(structure, windows, motion, sample_t):
             search(q, w, int(np.argmin(np.abs(sample_t[q, w] - switch))), switch)
         for phase, spans in searches.items():
-            found = closest_search.run(nlp.searches[phase], [x, setup.p, motion["anchors"]], spans, len(structure.rows))
+            found = closest_search.run(nlp.searches[phase], [x, setup.p, motion.anchors], spans, len(structure.rows))
             for q, d, t in found:
                 if d < distance[q]:
                     distance[q], when[q] = d, t
-        return distance, when
+        return Approaches(distance, when)
 
     @staticmethod
     def _switches(structure, windows, motion, sample_t):
@@ -555,8 +597,8 @@ class DynamicModel:
         for q, row in enumerate(structure.rows):
             for w, phase in enumerate(windows):
                 lo, hi = sample_t[q, w, 0], sample_t[q, w, -1]
-                inside = [motion[name][i] for i in row if i >= 0 for name in names[phase]
-                          if lo < motion[name][i] < hi]
+                inside = [getattr(motion, name)[i] for i in row if i >= 0 for name in names[phase]
+                          if lo < getattr(motion, name)[i] < hi]
                 out += [((q, w), max(inside))] if inside else []
         return out
 

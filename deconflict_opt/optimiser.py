@@ -524,7 +524,7 @@ def _answer_resolution(problem: Problem, search: _Search, best: Answer, stats: S
     warm = {"key": (sides, setup.key), "lam_g": res.lam_g, "lam_x": res.lam_x, "hessian": res.hessian, "x": res.x,
             "sides": sides, "laws": setup.laws or None, "exit_lag": setup.key[-1] if model else 1.0, "p": setup.p}
     if model:
-        motion["closest"] = model.closest(setup, motion)
+        motion = dataclasses.replace(motion, closest=model.closest(setup, motion))
         return dynamic_resolution(problem, motion, objective, stats, search.tried, warm, status, reason)
     k, sp = motion
     return _resolution(problem, status, reason, k, sp, objective, stats, search.tried, warm)
@@ -543,9 +543,8 @@ def _cut_short(problem: Problem, search: _Search, best: Answer | None, stats: So
 def _recovery_resolution(problem: Problem, recovered: Recovery, stats: SolverStats, tried) -> Resolution:
     """``infeasible``, with the recovery's manoeuvre (flown by the vehicles' dynamics) and why."""
     answer = recovered.answer
-    motion = answer.motion
-    motion["closest"] = recovered.model.closest(answer.setup, motion)
-    distance, _ = motion["closest"]
+    motion = dataclasses.replace(answer.motion, closest=recovered.model.closest(answer.setup, answer.motion))
+    distance = motion.closest.distance
     required = np.array([pair.d_min for pair in problem.pair_objects])
     row = int(np.argmin(distance / required))
     reason = (f"no manoeuvre found within the vehicles' dynamics and limits keeps the required distances (no "
@@ -557,28 +556,28 @@ def _recovery_resolution(problem: Problem, recovered: Recovery, stats: SolverSta
 
 def dynamic_resolution(problem, motion, objective, stats, alternatives, warm=None, status=Status.OPTIMAL,
                        reason="") -> Resolution:
-    """The Resolution of a dynamic answer (``motion``: :meth:`.DynamicModel.motion`'s commands, with the
-    ``closest`` approaches of :meth:`.DynamicModel.closest`); separations as planned (``verify()`` flies
+    """The Resolution of a dynamic answer (``motion``: a :class:`.PlannedMotion` whose ``closest`` approaches
+    :meth:`.DynamicModel.closest` refined); separations as planned (``verify()`` flies
     them independently)."""
     enc = problem.encounter
     manoeuvres = []
     for i, u in enumerate(enc.uavs):
-        theta = float(motion["theta"][i])
+        theta = float(motion.theta[i])
         course = u.course_deg if theta == 0.0 else float((u.course_deg + math.degrees(theta)) % 360.0)
-        manoeuvres.append(Manoeuvre(u.name, course, float(motion["v_e"][i]), float(motion["t_turn"][i]),
-                                    float(motion["t_brake"][i]), motion["laws"][i].braking,
-                                    float(motion["t_exit"][i]), float(wrap_pm180_deg(math.degrees(theta)))))
+        manoeuvres.append(Manoeuvre(u.name, course, float(motion.v_e[i]), float(motion.t_turn[i]),
+                                    float(motion.t_brake[i]), motion.laws[i].braking,
+                                    float(motion.t_exit[i]), float(wrap_pm180_deg(math.degrees(theta)))))
     names = problem.names
-    distance, when = motion["closest"]
+    distance, when = motion.closest.distance, motion.closest.time
     rows = [PairSeparation(names[a], names[b] if b >= 0 else zone.name, float(d), float(t))
             for (a, b), zone, d, t in zip(problem.structure.rows, problem.row_zones, distance, when)]
     pairs = len(problem.structure.pairs)
     return Resolution(status=status, reason=reason, encounter=enc, manoeuvres=tuple(manoeuvres),
-                      separations=tuple(rows[:pairs]), time_loss=dict(zip(names, motion["time_loss"].tolist())),
+                      separations=tuple(rows[:pairs]), time_loss=dict(zip(names, motion.time_loss.tolist())),
                       objective=float(objective), stats=stats, alternatives=tuple(alternatives),
                       speed_bounds=problem.speed_bounds, max_course_change_deg=problem.limits.max_course_change_deg,
                       zone_clearances=tuple(rows[pairs:]), warm=warm or {},
-                      offset=dict(zip(names, motion["offset"].tolist())), dynamic=True)
+                      offset=dict(zip(names, motion.offset.tolist())), dynamic=True)
 
 
 class _Search:
@@ -749,8 +748,8 @@ class _DynamicSearch(_Search):
         if best is not None:  # every braking mode of the UAVs that brake, at the best answer's sides
             motion, sides, setup = best.motion, best.sides, best.setup
             braking = [i for i, law in enumerate(setup.laws) if law.brakes]
-            theta = motion["theta"]
-            speed = np.maximum(motion["v_e"], PASSIVE_FLOOR * self.problem.speed0)
+            theta = motion.theta
+            speed = np.maximum(motion.v_e, PASSIVE_FLOOR * self.problem.speed0)
             for modes in itertools.product((SpeedLaw.ACTIVE, SpeedLaw.PASSIVE), repeat=len(braking)):
                 laws = list(setup.laws)
                 for i, mode in zip(braking, modes):
@@ -762,8 +761,8 @@ class _DynamicSearch(_Search):
             # exits, the next cheapest with the earliest; then the restarts of the best (:meth:`restart_round`)
             for answer, lags in zip(self.cheapest_choices(2), (EXIT_LAGS, EXIT_LAGS[:1])):
                 for lag in lags:
-                    self.attempt(f"choice {answer.sides}, exit guess × {lag:g}", answer.motion["theta"],
-                                 answer.motion["v_e"], dict(enumerate(answer.sides)), False, answer.setup.laws, lag)
+                    self.attempt(f"choice {answer.sides}, exit guess × {lag:g}", answer.motion.theta,
+                                 answer.motion.v_e, dict(enumerate(answer.sides)), False, answer.setup.laws, lag)
             # the choices next to the best while that moves, then its restarts, while they pay
             for round_ in range(1, NEIGHBOUR_ROUNDS + 1):
                 if not self.cheaper(self.neighbour_round, round_) and not self.restart_rounds():
@@ -799,9 +798,9 @@ class _DynamicSearch(_Search):
         screened = [a for a in self.answers[first:] if a.objective < best.objective * (1.0 - RESTART_GAIN)]
         for answer in _cheapest_by_choice(screened)[:POLISHED_CHOICES]:
             a_setup = answer.setup
-            self.attempt(f"choice {answer.sides}, polished from the screen", answer.motion["theta"], answer.motion["v_e"],
+            self.attempt(f"choice {answer.sides}, polished from the screen", answer.motion.theta, answer.motion.v_e,
                          dict(enumerate(answer.sides)), True, a_setup.laws, a_setup.key[-1],
-                         previous={"key": (answer.sides, a_setup.key), "x": answer.motion["x"], "p": a_setup.p})
+                         previous={"key": (answer.sides, a_setup.key), "x": answer.motion.x, "p": a_setup.p})
 
     def continuation(self, starts) -> Answer | None:
         """When no start gave a separated manoeuvre: the required distances scaled by a share, bisected
@@ -834,8 +833,8 @@ class _DynamicSearch(_Search):
         """An answer's discrete choice solved again on this search's model from its solution, and if that
         gives no optimum, every choice next to it (:meth:`.DynamicModel.neighbours`)."""
         motion, setup = answer.motion, answer.setup
-        values = self.model.named(setup, motion["x"], motion["theta"], motion["v_e"])
-        self.attempt(label, motion["theta"], motion["v_e"], dict(enumerate(answer.sides)), True, setup.laws,
+        values = self.model.named(setup, motion.x, motion.theta, motion.v_e)
+        self.attempt(label, motion.theta, motion.v_e, dict(enumerate(answer.sides)), True, setup.laws,
                      setup.key[-1], previous={"values": values})
         for start in [] if self.answers else self.model.neighbours(setup, motion, answer.sides):
             self.attempt_choice(start, f"{label}, {start.label}", setup.key[-1])
@@ -897,7 +896,7 @@ class _DynamicSearch(_Search):
         moved (:meth:`.DynamicModel.restarts`); ``suffix`` ends their labels."""
         for answer in self.cheapest_choices(1):
             self.restart(answer, "windows reset to the transients" + suffix,
-                         self.model.tight_windows(answer.setup, answer.motion["x"]))
+                         self.model.tight_windows(answer.setup, answer.motion.x))
         for answer in self.cheapest_choices(1):
             for label, x, theta in self.model.restarts(answer.setup, answer.motion):
                 self.restart(answer, label + suffix, x, theta)
@@ -909,8 +908,8 @@ class _DynamicSearch(_Search):
         without the multipliers (:meth:`attempt`)."""
         if x is not None:
             motion, res, sides, setup = answer.motion, answer.result, answer.sides, answer.setup
-            theta = motion["theta"] if theta is None else theta
-            self.attempt(f"choice {sides}, {label}", theta, motion["v_e"], dict(enumerate(sides)), True,
+            theta = motion.theta if theta is None else theta
+            self.attempt(f"choice {sides}, {label}", theta, motion.v_e, dict(enumerate(sides)), True,
                          setup.laws, setup.key[-1], previous={"key": (sides, setup.key), "x": x, "p": setup.p,
                                                               "lam_g": res.lam_g, "lam_x": res.lam_x})
 

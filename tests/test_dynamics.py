@@ -347,7 +347,7 @@ def test_restarts_move_the_exits_and_windows_as_documented():
     exits = setup.nlp.structure.exits
     e, t1 = x[exits], x[-3]
     _, motion = model.motion(setup, x)
-    assert np.all(np.abs(motion["theta"]) >= BARELY_TURNS)  # (no UAV to turn the other way)
+    assert np.all(np.abs(motion.theta) >= BARELY_TURNS)  # (no UAV to turn the other way)
     starts = {label: start for label, start, theta in model.restarts(setup, motion)}
     expected = {f"exits {toward} × {f:g}": t1 + f * (e - t1)
                 for toward, f in (("earlier", 0.8), ("earlier", 0.9), ("earlier", 0.95), ("later", 1.05))}
@@ -378,7 +378,7 @@ def test_a_uav_that_barely_turns_is_tried_turning_the_other_way():
 
     model, setup, x = _answer_setup(encounter(201))
     _, motion = model.motion(setup, x)
-    theta = motion["theta"]
+    theta = motion.theta
     assert np.nonzero(np.abs(theta) < BARELY_TURNS)[0].tolist() == [1] and theta[1] > 0.0
     turn = setup.nlp.structure.variables.index((1, "t_turn"))
     ways = model.other_ways(setup, motion)
@@ -393,7 +393,7 @@ def test_a_uav_that_barely_turns_is_tried_turning_the_other_way():
         report = setup.nlp.report.named(start, setup.p)
         assert start[-3] * model.time_scale == pytest.approx(float(np.max(report["entry_end"])), rel=1e-12)
         assert start[-2] == min(start[setup.nlp.structure.exits])
-        other_setup = model.setup(other, motion["v_e"], (1,) * len(setup.nlp.structure.rows), setup.laws)
+        other_setup = model.setup(other, motion.v_e, (1,) * len(setup.nlp.structure.rows), setup.laws)
         assert other_setup.lbx[turn - 1] < 0.0 == other_setup.ubx[turn - 1]
 
 
@@ -487,7 +487,7 @@ def test_the_neighbours_of_an_answer_change_one_discrete_choice_each():
     model, setup, x = _answer_setup(encounter(10))
     _, motion = model.motion(setup, x)
     sides = (1,)  # (the moves are relative to the answer's choice)
-    here = _choice(model, motion["theta"], setup.laws, sides)
+    here = _choice(model, motion.theta, setup.laws, sides)
     seen = set()
     for start in model.neighbours(setup, motion, sides):
         there = _choice(model, start.theta, start.laws, start.sides)

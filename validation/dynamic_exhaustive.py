@@ -41,7 +41,7 @@ import math
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import casadi as ca
@@ -49,7 +49,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from deconflict_opt import Encounter, Limits, Weights
-from deconflict_opt.dynamic_problem import DynamicModel
+from deconflict_opt.dynamic_problem import DynamicModel, PlannedMotion
 from deconflict_opt.dynamics import PASSIVE_FLOOR, SpeedLaw, law_names
 from deconflict_opt.optimiser import Problem, dynamic_resolution
 from deconflict_opt.resolution import SolverStats
@@ -180,16 +180,16 @@ def ipopt(setup, solvers: dict):
     return np.clip(np.array(out["x"]).ravel(), setup.lbx, setup.ubx)
 
 
-def feasible(model: DynamicModel, setup, x) -> dict | None:
+def feasible(model: DynamicModel, setup, x) -> PlannedMotion | None:
     """The model's reading of x when every constraint of the model holds there (re-evaluated), else None."""
     ok, motion = model.motion(setup, x)
     return motion if ok else None
 
 
-def verified(model: DynamicModel, problem: Problem, setup, motion: dict, choice: Choice, start: str) -> Point | None:
+def verified(model: DynamicModel, problem: Problem, setup, motion: PlannedMotion, choice: Choice, start: str) -> Point | None:
     """The point, when its Resolution passes ``verify()`` (the fine simulation), else None."""
-    motion["closest"] = model.closest(setup, motion)
-    objective = float(setup.nlp.objective(motion["x"], setup.p))
+    motion = replace(motion, closest=model.closest(setup, motion))
+    objective = float(setup.nlp.objective(motion.x, setup.p))
     res = dynamic_resolution(problem, motion, objective, SolverStats("slsqp", 0, 0.0, 0.0, 1), ())
     check = res.verify()
     if not check.ok:
