@@ -186,9 +186,9 @@ def test_keep_out_zone_clearance_is_flown_and_measured():
 
 # ------------------------------------------------ disturbed flight (issue 17: a simulator that can disagree)
 
-TODAY_DRIFT_A = 0.11511608851401434
-"""The multirotor fixture's drift (m) of UAV A as the closed loop flew it before the disturbances came in
-(commit 965be89)."""
+TODAY_DRIFT_A = 0.10674385060173108
+"""The multirotor fixture's drift (m) of UAV A through the adaptive closed loop, as it flew the plan at
+the default authority (commit 728f3e6); the still-air flight of the disturbed integrator must match it."""
 
 
 @pytest.fixture(scope="module")
