@@ -18,7 +18,7 @@ run: $(STAMP)  ## the main job: solve the paper's three-UAV example with the opt
 test: $(STAMP)  ## the whole test suite, on every core (its dynamic solves take most of it)
 	PYTHONHASHSEED=0 $(PY) -m pytest -n auto --dist worksteal --durations=20  # (one hash seed: every worker collects the same parametrised ids)
 
-test-fast: $(STAMP)  ## the loop while changing code: the suite without its slow campaigns (marked slow)
+test-fast: $(STAMP)  ## the loop while changing code (about 80 s): the suite without its tests marked slow
 	PYTHONHASHSEED=0 $(PY) -m pytest -n auto --dist worksteal -m "not slow"
 
 docs: $(STAMP)  ## the generated pages of docs/: CLI reference, encounter format, the results' tables

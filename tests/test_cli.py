@@ -222,6 +222,7 @@ def test_areas_pair_must_be_two_uavs(tmp_path, capsys):
     assert "two different UAVs" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_json_of_an_infeasible_encounter_with_a_zone(tmp_path, capsys):
     import json
 

@@ -22,6 +22,7 @@ from deconflict_opt.errors import InvalidInputError
 from deconflict_opt.resolution import Manoeuvre
 from deconflict_opt.simulation import fly
 
+pytestmark = pytest.mark.slow  # (its solves take minutes: make test-fast leaves it out)
 NAMES = ("x0", "y0", "k0", "v0", "omega", "tau", "kdrag", "v_p", "accel", "sigma")
 LAW_LABEL = {"hold": "none", "active": "active", "passive": "passive", "ramp_down": "decel", "ramp_up": "accel"}
 

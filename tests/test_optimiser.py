@@ -263,6 +263,7 @@ def test_the_optimum_scales_with_a_common_weight_factor(method):
     assert tiny == pytest.approx(one, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_the_dynamic_optimum_scales_with_a_common_weight_factor():
     # (at 1e-12 some of the dynamic starts still cost more than the old floor; at 1e-15 none: 3.3x too costly)
     one, tiny = _scaled_objectives(Encounter.from_pair(FIG7, Vehicle.load("paper")), "ipopt", factor=1e-15)

@@ -169,6 +169,7 @@ def test_results_agree_with_solves_of_hand_built_encounters(tmp_path):
         assert d >= row.d_min * (1 - SEPARATION_RTOL) and d == pytest.approx(row.min_separation, rel=1e-9)
 
 
+@pytest.mark.slow
 def test_verified_dynamic_study(tmp_path):
     """The paper vehicle (turn rate with lag, braking laws): a flown manoeuvre per sample, checked by the
     independent simulation, and the turn-rate parameter really reaches the vehicle."""
