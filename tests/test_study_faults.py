@@ -21,10 +21,11 @@ from pathlib import Path
 
 import pytest
 
-from deconflict_opt.study import StudyError, load_results, load_study, run_study
+from deconflict_opt.study import StudyError, StudyInterrupted, load_results, load_study, run_study
+from deconflict_opt.study import run as study_run
 from deconflict_opt.study import engines
 from signals import interruptible
-from test_study import _files, _same_results, _truncate
+from test_study import _files, _same_results, _study, _truncate
 
 pytestmark = pytest.mark.slow  # (make test-fast leaves it out)
 
@@ -168,12 +169,32 @@ def test_a_signal_during_a_solve_is_raised_when_the_solve_ends(default_sigint):
     """CasADi would turn it into a solve stopped early, recorded as the sample's result."""
     finished = []
     with pytest.raises(KeyboardInterrupt) as caught, engines.interruptible():
-        with engines.solve_whole():
+        with engines.uninterrupted():
             signal.raise_signal(signal.SIGTERM)
             finished.append(True)
     assert finished and engines.signal_of(caught.value) == signal.SIGTERM
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_a_signal_while_a_chunk_is_recorded_says_what_the_folder_holds(tmp_path, monkeypatch, default_sigint):
+    """The signal arrives between a chunk's record in the manifest and the manifest's write: the run
+    finishes the write first, so that the saved count it reports is what load_results reads back."""
+    study = _study(sampler="lhs", samples=8, seed=3, chunk_size=4)
+    write = study_run._write_manifest
+
+    def signalled_first(out, manifest):
+        if manifest["chunks"] and not signalled:  # (the first chunk's record; not the run's first manifest)
+            signalled.append(True)
+            signal.raise_signal(signal.SIGTERM)  # (the handler runs here, before the write)
+        write(out, manifest)
+
+    signalled: list = []
+    monkeypatch.setattr(study_run, "_write_manifest", signalled_first)
+    monkeypatch.setattr(study_run, "measure_cost", lambda study, values: study_run.SolveCost(0.0, 0))
+    with pytest.raises(StudyInterrupted) as caught:
+        run_study(study, tmp_path)
+    assert caught.value.saved == len(load_results(tmp_path)) == 4
 
 
 def test_a_run_leaves_its_callers_sigterm_handler_alone():

@@ -2,7 +2,7 @@
 each one stops on a fault or a signal without losing a finished chunk or leaving a process behind.
 
 * SIGINT and SIGTERM (what batch schedulers send) interrupt the run alike (:func:`interruptible`),
-  a solve in this process being finished first (:func:`solve_whole`): the pool's workers are terminated, the Dask tasks released, and :func:`~.run.run_study` raises
+  a solve in this process being finished first (:func:`uninterrupted`): the pool's workers are terminated, the Dask tasks released, and :func:`~.run.run_study` raises
   :class:`StudyInterrupted` saying how much is saved.
 * Pool workers ignore SIGINT (Ctrl-C reaches the whole process group; the parent stops them) and exit
   when their parent dies, even by ``kill -9`` (:func:`_worker_init`).
@@ -100,7 +100,7 @@ def signal_of(exc: KeyboardInterrupt) -> int:
 
 class _Handler:
     """The SIGINT and SIGTERM handler of a run: it raises :class:`_Signalled`, but not inside a solve
-    (:func:`solve_whole`), whose end it waits for. CasADi turns an exception raised in a solve into a
+    (:func:`uninterrupted`), whose end it waits for. CasADi turns an exception raised in a solve into a
     solve stopped early (a warning and a status), which would be recorded as the sample's result and
     the interrupt lost."""
 
@@ -123,7 +123,7 @@ _DEFAULTS = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.S
 @contextlib.contextmanager
 def interruptible() -> Iterator[None]:
     """SIGINT and SIGTERM raise a KeyboardInterrupt in this block (after the solve under way, if any:
-    :func:`solve_whole`); the handlers before are restored after. Only in the main thread (the only
+    :func:`uninterrupted`); the handlers before are restored after. Only in the main thread (the only
     one that may set handlers), and only for a signal whose handler is Python's default."""
     global _HANDLER
     ours = [s for s, default in _DEFAULTS.items() if signal.getsignal(s) is default]
@@ -142,8 +142,10 @@ def interruptible() -> Iterator[None]:
 
 
 @contextlib.contextmanager
-def solve_whole() -> Iterator[None]:
-    """A solve that a signal does not cut short: the interrupt is raised when it ends."""
+def uninterrupted() -> Iterator[None]:
+    """A block that a signal does not cut short, the interrupt raised when it ends: a solve (CasADi would
+    swallow it), a chunk's write with its manifest record (so that what the run says it saved is what
+    the folder holds)."""
     handler = _HANDLER
     if handler is None:  # no run of this process (a pool worker) or not interruptible
         yield

@@ -23,7 +23,7 @@ from .. import _checks
 from ..errors import InvalidInputError, InvalidTypeError
 from ._optional import require
 from .engines import (StudyError, StudyInterrupted, Task, dask_client, interruptible, run_dask, run_processes,
-                      run_serial, signal_of, slots, solve_whole)
+                      run_serial, signal_of, slots, uninterrupted)
 from .spec import SUMMARY_OUTPUTS, UAV_OUTPUTS, Study, count, sample_seed
 
 
@@ -68,7 +68,7 @@ def _solve_sample(study: Study, index: int, values: np.ndarray) -> dict:
     try:
         enc = study.encounter_at(values)
         t, cpu = time.perf_counter(), time.process_time()
-        with solve_whole():
+        with uninterrupted():
             res = solve(enc, method=study.method, weights=study.weights, limits=study.limits)
         seconds, cpu = time.perf_counter() - t, time.process_time() - cpu
     except InvalidInputError as exc:  # a combination of bounds the library refuses: recorded, not dropped
@@ -457,7 +457,8 @@ def _solve_tasks(study, out: Path, manifest: dict, tasks: list[Task], engine: st
     try:
         with interruptible(), contextlib.closing(runs[engine]()) as solved:
             for chunk in solved:
-                _write_chunk(out, manifest, chunk.chunk, chunk.frame)
+                with uninterrupted():  # (a signal between the chunk's record and the manifest's write
+                    _write_chunk(out, manifest, chunk.chunk, chunk.frame)  # would overstate what is saved)
                 bar.update(len(chunk.frame))
     except KeyboardInterrupt as exc:
         raise StudyInterrupted(_saved(manifest), samples, signal_of(exc)) from exc
