@@ -29,6 +29,7 @@ from benchmarks.analytic import median_time, record
 from deconflict_opt import Limits, Weights, optimiser, solve
 from deconflict_opt.backends import ipopt, slsqp, sqp
 from deconflict_opt.dynamic_problem import DynamicModel
+from deconflict_opt.formulation import SolverStart
 from validation.dynamic import encounter
 
 RESULTS = Path(__file__).with_name("results") / "dynamic.txt"
@@ -60,8 +61,8 @@ def _replan_nlp(enc, previous):
     problem = optimiser.Problem(enc, Weights(), Limits())
     start = optimiser.guess_start(problem, previous)
     warm = previous.warm
-    return DynamicModel(problem, Weights()).setup(start.theta, start.speed, warm["sides"], warm["laws"],
-                                                  warm["exit_lag"], warm)
+    return DynamicModel(problem, Weights()).setup(start.theta, start.speed, warm.sides, warm.laws,
+                                                  warm.exit_lag, warm)
 
 
 def _unscreened_solve(enc, method: str):
@@ -92,7 +93,7 @@ def _rows(n: int, seed: int, reps: int) -> list[tuple[str, str, str]]:
     rows += [_replan_row(n, enc, moved, full, method, qp, reps)
              for method, qp in (("ipopt", "osqp"), ("sqp", "osqp"), ("sqp", "daqp"))]
     rows += [_nlp_row(n, kind, setup, mult, reps)
-             for kind, setup, mult in (("cold", _one_nlp(enc), {}), ("warm", _replan_nlp(moved, first), first.warm))]
+             for kind, setup, mult in (("cold", _one_nlp(enc), SolverStart()), ("warm", _replan_nlp(moved, first), first.warm))]
     return rows
 
 
@@ -111,8 +112,8 @@ def _replan_row(n, enc, moved, full, method, qp, reps):
 
 def _nlp_row(n, kind, setup, mult, reps):
     """One NLP from one start (with its multipliers when warm) by each solver, SLSQP included."""
-    args = (setup.nlp, setup.x0, setup.p, setup.lbx, setup.ubx, 0.0, mult.get("lam_g"), mult.get("lam_x"))
-    hessian = mult.get("hessian")  # the SQP's own warm start: its last Hessian
+    args = (setup.nlp, setup.x0, setup.p, setup.lbx, setup.ubx, 0.0, mult.lam_g, mult.lam_x)
+    hessian = mult.hessian  # the SQP's own warm start: its last Hessian
     timings = {"ipopt": median_time(lambda: ipopt.solve(*args), reps),
                "sqp/osqp": median_time(lambda: sqp.solve(*args, hessian0=hessian), reps),
                "sqp/daqp": median_time(lambda: sqp.solve(*args, qp_solver="daqp", hessian0=hessian), reps),

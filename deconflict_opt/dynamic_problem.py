@@ -22,7 +22,7 @@ from . import closest_search
 from .dynamic_formulation import UAV_PARAMETERS, DynamicStructure, dip_margin, dynamic_nlp_for
 from .dynamics import PASSIVE_FLOOR, SETTLE_LAGS, MotionKind, SpeedLaw, law_names, transient_duration
 from .errors import InvalidInputError
-from .formulation import SolveSetup, objective_scale, warm_choice
+from .formulation import SolverStart, SolveSetup, objective_scale, warm_choice
 from .options import Weights
 
 FEAS_TOL = 1e-9
@@ -341,7 +341,7 @@ class DynamicModel:
         kinds = (MotionKind(u.can_turn, u.vehicle.turn_lag > 0.0, law) for u, law in zip(self.problem.encounter.uavs, laws))
         return tuple(k if k.manoeuvres else None for k in kinds)
 
-    def setup(self, theta, speed, sides, laws=None, exit_lag: float = 1.0, previous: dict | None = None
+    def setup(self, theta, speed, sides, laws=None, exit_lag: float = 1.0, previous: SolverStart | None = None
               ) -> SolveSetup:
         """NLP, start, parameters and bounds for a start motion, its passing sides and speed laws.
 
@@ -374,10 +374,10 @@ class DynamicModel:
         choice = warm_choice(previous, structure)
         if choice is not None:  # the previous solution, its final legs' sides and objective scale
             rows["side_f"] = np.array(choice[2])
-            return SolveSetup(nlp, np.clip(previous["x"], lbx, ubx), pack(rows, previous["p"][-1]), lbx, ubx,
+            return SolveSetup(nlp, np.clip(previous.x, lbx, ubx), pack(rows, previous.p[-1]), lbx, ubx,
                               (structure, windows, tuple(rows["side_f"]), exit_lag), laws, scale)
-        if previous is not None and "values" in previous:  # another choice's solution, by name
-            named = previous["values"]
+        if previous is not None and previous.values is not None:  # another choice's solution, by name
+            named = previous.values
             x0 = np.clip(np.array([named.get(v, b[2]) for v, b in zip(structure.variables, bounds)]) / scale, lbx, ubx)
         else:
             x0 = self._exit_guess(nlp, structure, x0, pack(rows), exit_lag)

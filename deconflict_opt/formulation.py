@@ -21,6 +21,7 @@ import math
 import threading
 import time
 from collections import OrderedDict
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -118,11 +119,36 @@ def objective_scale(f0: float, unit: float) -> float:
     return f0 if f0 > OBJECTIVE_FLOOR * unit else unit
 
 
-def warm_choice(previous: dict | None, structure) -> tuple | None:
-    """The setup key (structure first) of a Resolution's warm data when it is of ``structure``, else None."""
-    if previous is None or "key" not in previous or previous["key"][1][0] != structure:
+@dataclass(frozen=True)
+class SolverStart:
+    """Where an NLP solve may start from: a solution of one discrete choice (its solver variables ``x``
+    at parameters ``p``, and ``key``, the passing sides with the setup key), with the multipliers and the
+    SQP's Hessian it ended with when known; or another choice's solution by name (``values``). A
+    Resolution keeps its own (:attr:`.Resolution.warm`), with its choice's ``sides``, speed ``laws`` and
+    ``exit_lag``, for re-planning."""
+
+    key: tuple | None = None
+    x: np.ndarray | None = None
+    p: np.ndarray | None = None
+    lam_g: np.ndarray | None = None
+    lam_x: np.ndarray | None = None
+    hessian: np.ndarray | None = None
+    values: Mapping[tuple[int, str], float] | None = None
+    """Physical values by (UAV, variable name), the windows' by (-1, name)."""
+    sides: tuple[int, ...] = ()
+    laws: tuple[SpeedLaw, ...] = ()
+    exit_lag: float = 1.0
+
+    def multipliers_for(self, key: tuple) -> SolverStart | None:
+        """This start when it holds multipliers of the choice ``key`` (its sides and setup key), else None."""
+        return self if self.lam_g is not None and self.key == key else None
+
+
+def warm_choice(previous: SolverStart | None, structure) -> tuple | None:
+    """The setup key (structure first) of a solution's start when it is of ``structure``, else None."""
+    if previous is None or previous.key is None or previous.key[1][0] != structure:
         return None
-    return previous["key"][1]
+    return previous.key[1]
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,7 @@ from .dynamic_problem import ChoiceStart, DynamicModel, needs_dynamics
 from .dynamics import PASSIVE_FLOOR, SpeedLaw, law_names
 from .backends import BackendResult
 from .budget import Budget
-from .formulation import Parameters, SolveSetup, Structure, nlp_for, objective_scale, warm_choice
+from .formulation import Parameters, SolverStart, SolveSetup, Structure, nlp_for, objective_scale, warm_choice
 from .options import Limits, SolverOptions, Weights
 from .resolution import Alternative, Manoeuvre, PairSeparation, Resolution, SolverStats, speed_unchanged
 from .status import Status
@@ -389,7 +389,7 @@ def _resolution(problem, status, reason, k, speed, objective, stats, alternative
                       time_loss={u.name: 0.0 for u in enc.uavs}, objective=float(objective), stats=stats,
                       alternatives=tuple(alternatives), speed_bounds=problem.speed_bounds,
                       max_course_change_deg=problem.limits.max_course_change_deg, zone_clearances=zones,
-                      warm=warm or {})
+                      warm=warm)
 
 
 def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: Weights | None = None,
@@ -477,8 +477,8 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     t_build = time.perf_counter()
     nlp, built = nlp_for(problem.structure)  # the dynamic model uses it for its recovery motion
     build_time = time.perf_counter() - t_build
-    warm = warm_start.warm if isinstance(warm_start, Resolution) else {}
-    if keep_choice and "x" not in warm:
+    warm = warm_start.warm if isinstance(warm_start, Resolution) else None
+    if keep_choice and (warm is None or warm.x is None):
         raise InvalidInputError(f"keep_choice needs warm_start = an optimal Resolution, got {warm_start!r}")
     model = DynamicModel(problem, weights) if problem.dynamic else None
     backend = _backend(method, qp_solver, solver_options)
@@ -521,8 +521,8 @@ def _answer_resolution(problem: Problem, search: _Search, best: Answer, stats: S
     """The Resolution of the search's best answer, with its warm data (for re-planning)."""
     objective, motion, res, sides, setup = best.objective, best.motion, best.result, best.sides, best.setup
     model = search.model if isinstance(search, _DynamicSearch) else None
-    warm = {"key": (sides, setup.key), "lam_g": res.lam_g, "lam_x": res.lam_x, "hessian": res.hessian, "x": res.x,
-            "sides": sides, "laws": setup.laws or None, "exit_lag": setup.key[-1] if model else 1.0, "p": setup.p}
+    warm = SolverStart(key=(sides, setup.key), x=res.x, p=setup.p, lam_g=res.lam_g, lam_x=res.lam_x,
+                       hessian=res.hessian, sides=sides, laws=setup.laws, exit_lag=setup.key[-1] if model else 1.0)
     if model:
         motion = dataclasses.replace(motion, closest=model.closest(setup, motion))
         return dynamic_resolution(problem, motion, objective, stats, search.tried, warm, status, reason)
@@ -576,7 +576,7 @@ def dynamic_resolution(problem, motion, objective, stats, alternatives, warm=Non
                       separations=tuple(rows[:pairs]), time_loss=dict(zip(names, motion.time_loss.tolist())),
                       objective=float(objective), stats=stats, alternatives=tuple(alternatives),
                       speed_bounds=problem.speed_bounds, max_course_change_deg=problem.limits.max_course_change_deg,
-                      zone_clearances=tuple(rows[pairs:]), warm=warm or {},
+                      zone_clearances=tuple(rows[pairs:]), warm=warm,
                       offset=dict(zip(names, motion.offset.tolist())), dynamic=True)
 
 
@@ -629,7 +629,7 @@ class _Search:
             k, speed = best.motion
             self.attempt(f"rescaled to {p[-1]:.3g}", wrap_pi(k - self.problem.course0), speed,
                          dict(enumerate(best.sides)), True,
-                         previous={"key": (best.sides, best.setup.key), "x": best.result.x, "p": p})
+                         previous=SolverStart(key=(best.sides, best.setup.key), x=best.result.x, p=p))
             best = self.best()
         return best
 
@@ -641,8 +641,8 @@ class _Search:
         """Only the warm start's discrete choice, from its solution and multipliers (``keep_choice``);
         the answer or None (its choice may then be tried again by :meth:`run`)."""
         warm = self.warm
-        self.attempt("previous choice", start.theta, start.speed, dict(enumerate(warm["sides"])), False, warm["laws"],
-                     warm["exit_lag"], from_warm=True)
+        self.attempt("previous choice", start.theta, start.speed, dict(enumerate(warm.sides)), False,
+                     warm.laws or None, warm.exit_lag, from_warm=True)
         self.seen.clear()
         return self.answers[0] if self.answers else None
 
@@ -662,9 +662,9 @@ class _Search:
         made for (``forced``: row index -> side). A choice already solved is skipped unless the
         start is ``distinct`` (a different local optimum of the same choice; a start from ``previous``
         is told apart by its solution too). ``from_warm`` starts the solver from the warm Resolution's
-        solution instead of the start; ``previous`` (warm data: key, x, p, and the multipliers
-        lam_g and lam_x if any) from its own, with its multipliers when the NLP is the same, or
-        (``values``: another choice's solution by variable, :attr:`.ChoiceStart.values`) from that.
+        solution instead of the start; ``previous`` (a :class:`.SolverStart`) from its own solution, with
+        its multipliers when the NLP is the same, or from another choice's solution by variable
+        (``values``, :attr:`.ChoiceStart.values`).
         ``backend`` (default the method's) solves it.
         """
         problem = self.problem
@@ -674,20 +674,20 @@ class _Search:
         setup = self.prepare(theta, speed, sides, laws, exit_lag, self.warm if from_warm else previous)
         if from_warm and warm_choice(self.warm, setup.key[0]) is None:
             return  # the warm Resolution is of another NLP structure: nothing to start from
-        origin = () if previous is None else (tuple(np.round(previous["x"], 9)) if "x" in previous else
-                                              tuple(sorted((k, round(v, 9)) for k, v in previous["values"].items())),)
+        origin = () if previous is None else (tuple(np.round(previous.x, 9)) if previous.x is not None else
+                                              tuple(sorted((k, round(v, 9)) for k, v in previous.values.items())),)
         key = (sides, setup.key) + ((tuple(np.round(theta, 9)), tuple(np.round(speed, 9))) + origin if distinct else ())
         if key in self.seen:
             return
         self.seen.add(key)
-        source = previous if previous is not None and "lam_g" in previous else self.warm  # (a restart's own)
-        mult = source if source.get("key") == (sides, setup.key) else {}
+        source = previous if previous is not None and previous.lam_g is not None else self.warm  # (a restart's own)
+        mult = (source.multipliers_for((sides, setup.key)) if source is not None else None) or SolverStart()
         built = setup.nlp.lazy_build_time
         if backend is not None:
             res = backend(setup.nlp, setup.x0, setup.p, setup.lbx, setup.ubx, 0.0)
         else:
-            res = self.backend(setup.nlp, setup.x0, setup.p, setup.lbx, setup.ubx, 0.0, mult.get("lam_g"),
-                               mult.get("lam_x"), hessian0=mult.get("hessian"))
+            res = self.backend(setup.nlp, setup.x0, setup.p, setup.lbx, setup.ubx, 0.0, mult.lam_g, mult.lam_x,
+                               hessian0=mult.hessian)
         self.iterations += res.iterations
         self.solve_time += res.solve_time  # (the back-ends time their solve, not a first-use build)
         self.build_time += setup.nlp.lazy_build_time - built
@@ -710,7 +710,7 @@ class _Search:
         problem, nlp = self.problem, self.nlp
         lbx, ubx, windows = problem.bounds_for(theta)
         if warm_choice(previous, problem.structure) is not None:
-            x0, scale = np.clip(previous["x"], lbx, ubx), previous["p"][-1]
+            x0, scale = np.clip(previous.x, lbx, ubx), previous.p[-1]
         else:
             x0 = np.clip(nlp.decision(theta, speed), lbx, ubx)
             f0 = float(nlp.objective(x0, problem.parameters(sides)))
@@ -800,7 +800,7 @@ class _DynamicSearch(_Search):
             a_setup = answer.setup
             self.attempt(f"choice {answer.sides}, polished from the screen", answer.motion.theta, answer.motion.v_e,
                          dict(enumerate(answer.sides)), True, a_setup.laws, a_setup.key[-1],
-                         previous={"key": (answer.sides, a_setup.key), "x": answer.motion.x, "p": a_setup.p})
+                         previous=SolverStart(key=(answer.sides, a_setup.key), x=answer.motion.x, p=a_setup.p))
 
     def continuation(self, starts) -> Answer | None:
         """When no start gave a separated manoeuvre: the required distances scaled by a share, bisected
@@ -835,7 +835,7 @@ class _DynamicSearch(_Search):
         motion, setup = answer.motion, answer.setup
         values = self.model.named(setup, motion.x, motion.theta, motion.v_e)
         self.attempt(label, motion.theta, motion.v_e, dict(enumerate(answer.sides)), True, setup.laws,
-                     setup.key[-1], previous={"values": values})
+                     setup.key[-1], previous=SolverStart(values=values))
         for start in [] if self.answers else self.model.neighbours(setup, motion, answer.sides):
             self.attempt_choice(start, f"{label}, {start.label}", setup.key[-1])
 
@@ -889,7 +889,7 @@ class _DynamicSearch(_Search):
         """Solve a discrete choice from its start (:class:`.ChoiceStart`: another answer's solution made to
         fit); distinct, since a choice has local optima."""
         self.attempt(label, start.theta, start.speed, dict(enumerate(start.sides)), True, start.laws, exit_lag,
-                     previous={"values": start.values})
+                     previous=SolverStart(values=start.values))
 
     def restart_round(self, suffix: str) -> None:
         """The best answer solved again with the windows reset to its transients, then that one's answer
@@ -910,8 +910,8 @@ class _DynamicSearch(_Search):
             motion, res, sides, setup = answer.motion, answer.result, answer.sides, answer.setup
             theta = motion.theta if theta is None else theta
             self.attempt(f"choice {sides}, {label}", theta, motion.v_e, dict(enumerate(sides)), True,
-                         setup.laws, setup.key[-1], previous={"key": (sides, setup.key), "x": x, "p": setup.p,
-                                                              "lam_g": res.lam_g, "lam_x": res.lam_x})
+                         setup.laws, setup.key[-1], previous=SolverStart(key=(sides, setup.key), x=x, p=setup.p,
+                                                                  lam_g=res.lam_g, lam_x=res.lam_x))
 
     def cheapest_choices(self, count: int) -> list:
         """The best answer of each of the ``count`` cheapest discrete choices (passing sides, speed laws,

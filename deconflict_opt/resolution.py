@@ -11,6 +11,7 @@ import numpy as np
 
 from .angles import arcs_contain
 from .dynamics import SpeedLaw
+from .formulation import SolverStart
 from .encounter import UAV, Encounter
 from .status import Status
 
@@ -189,6 +190,9 @@ class Resolution:
     dynamic : bool
         Whether the manoeuvre is the dynamic one (turn rates, braking laws, exit section) rather than
         instantaneous changes at t = 0.
+    warm : SolverStart or None
+        The answer's solution, multipliers and discrete choice, where a re-plan starts
+        (``solve(..., warm_start=res, keep_choice=True)``); None when no NLP answer was found.
     """
 
     status: Status
@@ -203,7 +207,7 @@ class Resolution:
     speed_bounds: tuple[tuple[float, float], ...]
     max_course_change_deg: float
     zone_clearances: tuple[PairSeparation, ...] = ()
-    warm: dict = field(default_factory=dict, repr=False, compare=False)
+    warm: SolverStart | None = field(default=None, repr=False, compare=False)
     offset: Mapping[str, float] = field(default_factory=dict)
     dynamic: bool = False
 

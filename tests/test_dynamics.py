@@ -335,7 +335,7 @@ def _answer_setup(enc):
     problem = Problem(enc, weights, dc.Limits())
     start = guess_start(problem, res)
     model, warm = DynamicModel(problem, weights), res.warm
-    return model, model.setup(start.theta, start.speed, warm["sides"], warm["laws"], warm["exit_lag"], warm), warm["x"]
+    return model, model.setup(start.theta, start.speed, warm.sides, warm.laws, warm.exit_lag, warm), warm.x
 
 
 def test_restarts_move_the_exits_and_windows_as_documented():
