@@ -588,7 +588,7 @@ class _Search:
     (:meth:`read`).
     """
 
-    def __init__(self, problem: Problem, nlp, backend, warm: dict, budget: Budget) -> None:
+    def __init__(self, problem: Problem, nlp, backend, warm: SolverStart | None, budget: Budget) -> None:
         self.problem, self.nlp, self.backend, self.warm, self.budget = problem, nlp, backend, warm, budget
         self.tried: list[Alternative] = []
         self.answers: list[Answer] = []
@@ -732,7 +732,8 @@ class _Search:
 class _DynamicSearch(_Search):
     """The same enumeration on the dynamic model (:mod:`.dynamic_problem`), plus the braking modes."""
 
-    def __init__(self, problem: Problem, nlp, backend, warm: dict, budget: Budget, model: DynamicModel) -> None:
+    def __init__(self, problem: Problem, nlp, backend, warm: SolverStart | None, budget: Budget,
+                 model: DynamicModel) -> None:
         super().__init__(problem, nlp, backend, warm, budget)
         self.model = model
         self.recovered: Recovery | None = None
@@ -813,7 +814,7 @@ class _DynamicSearch(_Search):
         lo, hi = 0.0, 1.0
         for _ in range(0 if self.budget.exhausted() else RECOVERY_STEPS):
             share = 0.5 * (lo + hi)
-            search = _DynamicSearch(self.problem, self.nlp, self.backend, {}, self.budget,
+            search = _DynamicSearch(self.problem, self.nlp, self.backend, None, self.budget,
                                     self.model.with_distances(share))
             prefix = f"recovery at {share:.4g} of the distances: "
             if self.recovered is not None:
