@@ -42,7 +42,6 @@ All expressions are CasADi SX, built once per structure; see :mod:`.formulation`
 from __future__ import annotations
 
 from dataclasses import dataclass
-
 from enum import StrEnum
 
 import casadi as ca
