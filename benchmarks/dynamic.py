@@ -26,10 +26,13 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.analytic import median_time, record
-from deconflict_opt import Limits, Weights, optimiser, solve
-from deconflict_opt.backends import ipopt, slsqp, sqp
-from deconflict_opt.dynamic_problem import DynamicModel
-from deconflict_opt.formulation import SolverStart
+from deconflict_opt import Limits, Weights, solve
+from deconflict_opt.optimiser import search
+from deconflict_opt.optimiser.backends import ipopt, slsqp, sqp
+from deconflict_opt.optimiser.dynamic.model import DynamicModel
+from deconflict_opt.optimiser.formulation import SolverStart
+from deconflict_opt.optimiser.problem import Problem
+from deconflict_opt.optimiser.starts import analytic_starts, guess_start
 from validation.dynamic import encounter
 
 RESULTS = Path(__file__).with_name("results") / "dynamic.txt"
@@ -41,9 +44,9 @@ REPLAN_REPS = 51
 
 def _one_nlp(enc):
     """Setup of the first analytic start's discrete choice."""
-    problem = optimiser.Problem(enc, Weights(), Limits())
+    problem = Problem(enc, Weights(), Limits())
     model = DynamicModel(problem, Weights())
-    start = optimiser.analytic_starts(problem)[0]
+    start = analytic_starts(problem)[0]
     sides = tuple(start.forced.get(q, s) for q, s in enumerate(problem.sides_at(start.theta, start.speed)))
     return model.setup(start.theta, start.speed, sides)
 
@@ -58,8 +61,8 @@ def _moved(enc, seed: int = 0):
 
 def _replan_nlp(enc, previous):
     """Setup of the re-planning NLP: the previous Resolution's choice, from its solution."""
-    problem = optimiser.Problem(enc, Weights(), Limits())
-    start = optimiser.guess_start(problem, previous)
+    problem = Problem(enc, Weights(), Limits())
+    start = guess_start(problem, previous)
     warm = previous.warm
     return DynamicModel(problem, Weights()).setup(start.theta, start.speed, warm.sides, warm.laws,
                                                   warm.exit_lag, warm)
@@ -67,11 +70,11 @@ def _replan_nlp(enc, previous):
 
 def _unscreened_solve(enc, method: str):
     """``solve`` without the screen of every discrete choice (the search before it): the baseline."""
-    kept, optimiser.MAX_SCREEN_CHOICES = optimiser.MAX_SCREEN_CHOICES, 0
+    kept, search.MAX_SCREEN_CHOICES = search.MAX_SCREEN_CHOICES, 0
     try:
         return solve(enc, method=method)
     finally:
-        optimiser.MAX_SCREEN_CHOICES = kept
+        search.MAX_SCREEN_CHOICES = kept
 
 
 def _rows(n: int, seed: int, reps: int) -> list[tuple[str, str, str]]:

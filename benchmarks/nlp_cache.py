@@ -1,4 +1,4 @@
-"""The first solve of a fresh process with the NLP cache off, cold and warm (:mod:`deconflict_opt.nlp_cache`).
+"""The first solve of a fresh process with the NLP cache off, cold and warm (:mod:`deconflict_opt.optimiser.nlp_cache`).
 
 ``python -m benchmarks.nlp_cache [--quick]`` prints the table and writes it to
 ``benchmarks/results/nlp_cache.txt``. Each figure is the median over :data:`REPS` fresh processes of
@@ -25,7 +25,7 @@ import tempfile
 from pathlib import Path
 
 from benchmarks.analytic import record
-from deconflict_opt import nlp_cache
+from deconflict_opt.optimiser import nlp_cache
 
 RESULTS = Path(__file__).with_name("results") / "nlp_cache.txt"
 ROOT = Path(__file__).resolve().parents[1]
@@ -41,8 +41,9 @@ CHILD = """
 import json, sys, time
 t0 = time.perf_counter()
 import validation.dynamic
-from deconflict_opt import UAV, Encounter, Vehicle, formulation, solve
-import deconflict_opt.backends.sqp, deconflict_opt.dynamic_problem, deconflict_opt.optimiser
+from deconflict_opt import UAV, Encounter, Vehicle, solve
+from deconflict_opt.optimiser import formulation
+import deconflict_opt.optimiser.backends.sqp, deconflict_opt.optimiser.dynamic.model, deconflict_opt.optimiser.solver
 M = Vehicle.load("multirotor")
 enc = {encounter}
 t1 = time.perf_counter()

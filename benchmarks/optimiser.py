@@ -18,7 +18,7 @@ import numpy as np
 
 from benchmarks.analytic import median_time, record
 from deconflict_opt import KNOT, NMI, Encounter, Pair, Vehicle, Weights, solve
-from deconflict_opt.formulation import InstantaneousNLP, Structure
+from deconflict_opt.optimiser.formulation import InstantaneousNLP, Structure
 from deconflict_opt.analytic.nearest import _course_stationary_points as memo
 from validation import circle
 
@@ -33,11 +33,13 @@ def _courses_only(pair: Pair) -> Encounter:
 
 def _single_nlp_times(enc: Encounter, weights: Weights, reps: int) -> dict:
     """Median time of one back-end solve of one passing-side choice (no analytic starts, no checks)."""
-    from deconflict_opt import optimiser
-    from deconflict_opt.backends import ipopt, sqp, sqpmethod
+    from deconflict_opt import Limits
+    from deconflict_opt.optimiser.formulation import nlp_for
+    from deconflict_opt.optimiser.problem import Problem
+    from deconflict_opt.optimiser.backends import ipopt, sqp, sqpmethod
 
-    problem = optimiser.Problem(enc, weights, optimiser.Limits())
-    nlp, _ = optimiser.nlp_for(problem.structure)
+    problem = Problem(enc, weights, Limits())
+    nlp, _ = nlp_for(problem.structure)
     lbx, ubx, _ = problem.bounds_for(np.zeros(2))
     x0 = np.radians([8.1, 14.6])
     p = problem.parameters((2,), float(nlp.objective(x0, problem.parameters((2,)))))

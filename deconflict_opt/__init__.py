@@ -15,7 +15,7 @@ _EXPORTS = {
     "Vehicle": "vehicle", "Braking": "vehicle", "Autopilot": "vehicle", "available_models": "vehicle",
     "simulate": "flight.closed_loop", "plan": "flight.closed_loop",
     "Status": "status",
-    "solve": "optimiser", "Method": "optimiser", "Weights": "options", "Limits": "options", "SolverOptions": "options",
+    "solve": "optimiser.solver", "Method": "optimiser.solver", "Weights": "options", "Limits": "options", "SolverOptions": "options",
     "Resolution": "resolution", "Manoeuvre": "resolution", "Alternative": "resolution", "SpeedLaw": "dynamics",
     "NMI": "units", "KNOT": "units",
     "Scenario": "scenario", "load_encounter": "scenario", "load_scenario": "scenario",

@@ -36,7 +36,7 @@ tail), so ``∫`` is a Gauss-Legendre rule of ``GAUSS_POINTS`` points between co
 kinks sorted by a compare-exchange network (they depend on the decision variables). On a kink-free
 interval the rule is accurate to ~1e-8 of the interval's contribution.
 
-All expressions are CasADi SX, built once per structure; see :mod:`.formulation`.
+All expressions are CasADi SX, built once per structure; see :mod:`.optimiser.formulation`.
 """
 
 from __future__ import annotations

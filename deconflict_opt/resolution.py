@@ -11,7 +11,7 @@ import numpy as np
 
 from .angles import arcs_contain
 from .dynamics import SpeedLaw
-from .formulation import SolverStart
+from .optimiser.formulation import SolverStart
 from .encounter import UAV, Encounter
 from .status import Status
 

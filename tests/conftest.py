@@ -6,12 +6,12 @@ import os
 
 import pytest
 
-from deconflict_opt import nlp_cache
+from deconflict_opt.optimiser import nlp_cache
 
 
 @pytest.fixture(scope="session", autouse=True)
 def nlp_cache_dir(tmp_path_factory):
-    """One temporary NLP cache for the whole session (:mod:`deconflict_opt.nlp_cache`): the tests never
+    """One temporary NLP cache for the whole session (:mod:`deconflict_opt.optimiser.nlp_cache`): the tests never
     read or fill the user's cache, and the subprocesses they start (the CLI, notebooks, process pools)
     load the structures an earlier test built instead of building them again. A session started with
     the cache disabled (``DECONFLICT_OPT_CACHE_DIR=off``) runs without one."""

@@ -60,7 +60,7 @@ def test_a_warning_from_the_library_fails_the_tests():
     import warnings
 
     with pytest.raises(UserWarning, match="from the library"):
-        warnings.warn_explicit("from the library", UserWarning, "optimiser.py", 1, module="deconflict_opt.optimiser")
+        warnings.warn_explicit("from the library", UserWarning, "solver.py", 1, module="deconflict_opt.optimiser.solver")
     with warnings.catch_warnings(record=True) as seen:  # (the configured filters kept, not reset)
         warnings.warn_explicit("from elsewhere", UserWarning, "other.py", 1, module="somebody_else")
     assert [str(w.message) for w in seen] == ["from elsewhere"]

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from deconflict_opt import InvalidInputError, InvalidTypeError, SolverOptions
-from deconflict_opt.backends import ipopt, slsqp, sqp, sqpmethod
-from deconflict_opt.formulation import CompiledNLP
+from deconflict_opt.optimiser.backends import ipopt, slsqp, sqp, sqpmethod
+from deconflict_opt.optimiser.formulation import CompiledNLP
 from deconflict_opt.status import Status
 
 

@@ -15,8 +15,8 @@ from hypothesis import strategies as st
 
 import deconflict_opt as dc
 from deconflict_opt.cli import EXAMPLES
-from deconflict_opt.dynamic_formulation import dip_margin
-from deconflict_opt.dynamic_problem import BARELY_TURNS, OTHER_WAY_ONSETS
+from deconflict_opt.optimiser.dynamic.formulation import dip_margin
+from deconflict_opt.optimiser.dynamic.model import BARELY_TURNS, OTHER_WAY_ONSETS
 from deconflict_opt.dynamics import Motion, MotionKind, SpeedLaw
 from deconflict_opt.errors import InvalidInputError
 from deconflict_opt.resolution import Manoeuvre
@@ -275,7 +275,7 @@ def test_planned_separation_of_every_pair_is_the_flown_one(case):
 def _circling_search():
     """The compiled closest-approach search on two UAVs (one circling, one straight) and a zone centre,
     and the distance of a row at a time, from the same closed forms in numpy."""
-    from deconflict_opt import closest_search
+    from deconflict_opt.optimiser import closest_search
 
     radius, rate = 1000.0, 0.02
 
@@ -305,7 +305,7 @@ def test_closest_approach_search_finds_the_brute_force_minimum(row, span):
     scalar minimiser, on a circling and a straight UAV (and a UAV passing a zone)."""
     from scipy.optimize import minimize_scalar
 
-    from deconflict_opt import closest_search
+    from deconflict_opt.optimiser import closest_search
 
     search, distance = _circling_search()
     lo, hi = span[0], span[1]
@@ -327,8 +327,9 @@ def test_closest_approach_search_finds_the_brute_force_minimum(row, span):
 
 def _answer_setup(enc):
     """The model, the NLP setup and the solution ``x`` of an encounter's IPOPT answer."""
-    from deconflict_opt.dynamic_problem import DynamicModel
-    from deconflict_opt.optimiser import guess_start, Problem
+    from deconflict_opt.optimiser.dynamic.model import DynamicModel
+    from deconflict_opt.optimiser.problem import Problem
+    from deconflict_opt.optimiser.starts import guess_start
 
     res = dc.solve(enc)
     weights = dc.Weights()
@@ -403,7 +404,7 @@ def test_turning_the_other_way_finds_the_cheaper_choice(method):
     """Campaign seed 745 (3 multirotors): every start left U2 at θ = 0, the bound of its right-turn
     window (0.0129274). Turned the other way it is 22 % cheaper (0.0101378, by -2.65°), for both
     methods, and flies clear. (With U0 and U2 braking too, 0.00931634, which the search finds without
-    its budget of refinements: :data:`deconflict_opt.optimiser.MAX_REFINEMENTS`.)"""
+    its budget of refinements: :data:`deconflict_opt.optimiser.search.MAX_REFINEMENTS`.)"""
     from validation.dynamic import encounter
 
     enc = encounter(745)
@@ -437,7 +438,7 @@ def test_a_back_end_claiming_success_with_a_non_finite_answer_is_a_numerical_err
     hypothesis test below met them)."""
     import warnings
 
-    from deconflict_opt.backends import ipopt, sqp
+    from deconflict_opt.optimiser.backends import ipopt, sqp
     from validation.dynamic import encounter
 
     module = ipopt if method == "ipopt" else sqp

@@ -1,4 +1,4 @@
-"""The NLP cache across processes (:mod:`deconflict_opt.nlp_cache`)."""
+"""The NLP cache across processes (:mod:`deconflict_opt.optimiser.nlp_cache`)."""
 
 from __future__ import annotations
 
@@ -11,10 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from deconflict_opt import formulation, nlp_cache
-from deconflict_opt.dynamic_formulation import DynamicNLP, DynamicStructure
+from deconflict_opt.optimiser import formulation, nlp_cache
+from deconflict_opt.optimiser.dynamic.formulation import DynamicNLP, DynamicStructure
 from deconflict_opt.dynamics import MotionKind
-from deconflict_opt.formulation import CompiledNLP, InstantaneousNLP, Structure
+from deconflict_opt.optimiser.formulation import CompiledNLP, InstantaneousNLP, Structure
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = Structure(turn=(True, True), speed=(False, True))
@@ -24,7 +24,8 @@ CHILD = """
 import hashlib
 import json
 import numpy as np
-from deconflict_opt import UAV, Encounter, Vehicle, formulation, solve
+from deconflict_opt import UAV, Encounter, Vehicle, solve
+from deconflict_opt.optimiser import formulation
 
 builds = []
 compile_ = formulation.CompiledNLP._compile

@@ -385,7 +385,7 @@ def test_sqp_penalty_comes_down_after_the_elastic_phase():
     """The SQP's l1 merit penalty: raised to an elastic step's slack price, brought back within
     [PENALTY_MARGIN, PENALTY_MARGIN × PENALTY_SPAN] × the largest multiplier by the next step that
     is not elastic (a penalty thousands of times too large made line searches crawl), never below."""
-    from deconflict_opt.backends import sqp
+    from deconflict_opt.optimiser.backends import sqp
 
     run = object.__new__(sqp._Solve)  # (update_penalty needs only the penalty)
     run.penalty = 1.0
@@ -406,7 +406,7 @@ def test_sqp_elastic_subproblem_of_an_infeasible_linearisation_is_solved():
 
     import qpsolvers
 
-    from deconflict_opt.backends import sqp
+    from deconflict_opt.optimiser.backends import sqp
 
     data = np.load(Path(__file__).parent / "data" / "infeasible_linearisation.npz")
     m = data["rhs"].size
@@ -430,8 +430,8 @@ def test_sqp_leaves_a_saddle_point_along_its_negative_curvature(escapes, monkeyp
     (daqp: its steps are exact, where OSQP's rounding in x₂ grows along the negative curvature)."""
     import casadi as ca
 
-    from deconflict_opt.backends import sqp
-    from deconflict_opt.formulation import CompiledNLP
+    from deconflict_opt.optimiser.backends import sqp
+    from deconflict_opt.optimiser.formulation import CompiledNLP
 
     class Saddle(CompiledNLP):
         def __init__(self):

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from deconflict_opt import Limits, Weights
-from deconflict_opt.dynamic_problem import DynamicModel
-from deconflict_opt.optimiser import Problem
+from deconflict_opt.optimiser.dynamic.model import DynamicModel
+from deconflict_opt.optimiser.problem import Problem
 from validation import dynamic_exhaustive as ex
 from validation.dynamic_reference import case_encounter
 

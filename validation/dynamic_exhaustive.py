@@ -49,9 +49,10 @@ import numpy as np
 from scipy.optimize import minimize
 
 from deconflict_opt import Encounter, Limits, Weights
-from deconflict_opt.dynamic_problem import DynamicModel, PlannedMotion
+from deconflict_opt.optimiser.dynamic.model import DynamicModel, PlannedMotion
 from deconflict_opt.dynamics import PASSIVE_FLOOR, SpeedLaw, law_names
-from deconflict_opt.optimiser import Problem, dynamic_resolution
+from deconflict_opt.optimiser.problem import Problem
+from deconflict_opt.optimiser.resolutions import dynamic_resolution
 from deconflict_opt.resolution import SolverStats
 from validation.dynamic_reference import (METHODS, Answer, answer, case_encounter, no_dearer,
                                          objective_ratio, variant)

@@ -36,7 +36,7 @@ quantities), ``reason``, ``objective``, ``min_separation`` (m, the closest pair 
 Parameters are applied in their order. Determinism: the samples depend only on the study (its seed
 above all); sample ``i`` carries the seed ``SeedSequence([seed, i])`` (the ``random`` sampler draws
 it from that seed alone), so results do not depend on chunking, workers or order of completion.
-The compiled NLPs are cached per process (:func:`deconflict_opt.formulation.compiled`): every worker
+The compiled NLPs are cached per process (:func:`deconflict_opt.optimiser.formulation.compiled`): every worker
 builds each NLP structure once, not once per task (the ``nlp_built`` column shows where).
 
 Needs the ``study`` extra (pandas, SALib, distributed, pyarrow, tqdm), imported only when used.

@@ -153,9 +153,9 @@ def _check_option(f, key: str, value) -> None:
     if key in checks:
         f.build(f"study.{key}", checks[key], f"study.{key}", value)
     elif key == "method":
-        from ..optimiser import _method
+        from ..optimiser.solver import method_of
 
-        f.build("study.method", _method, value)
+        f.build("study.method", method_of, value)
 
 
 def _parameter(f, where: str, entry: dict) -> Parameter:

@@ -207,7 +207,7 @@ class Study:
     chunk_size: int | None = None
 
     def __post_init__(self) -> None:
-        from ..optimiser import _method
+        from ..optimiser.solver import method_of
 
         if not isinstance(self.encounter, Encounter):
             raise InvalidTypeError(f"Study.encounter must be an Encounter, got {self.encounter!r}")
@@ -225,7 +225,7 @@ class Study:
         if self.chunk_size is not None:
             object.__setattr__(self, "chunk_size", count("Study.chunk_size", self.chunk_size))
         object.__setattr__(self, "seed", count("Study.seed", self.seed, minimum=0))
-        object.__setattr__(self, "method", _method(self.method).value)
+        object.__setattr__(self, "method", method_of(self.method).value)
         for name, kind in (("weights", Weights), ("limits", Limits)):
             if not isinstance(getattr(self, name), kind):
                 raise InvalidTypeError(f"Study.{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
@@ -264,7 +264,7 @@ class Study:
 
     def _probe(self) -> None:
         """Each parameter alone at each bound must give a valid encounter: fail now, not mid-study."""
-        from ..dynamic_problem import needs_dynamics
+        from ..optimiser.dynamic.model import needs_dynamics
 
         for p in self.parameters:
             for value in p.bounds:

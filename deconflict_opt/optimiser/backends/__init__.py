@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..status import Status
+from ...status import Status
 
 
 @dataclass(frozen=True)

@@ -38,11 +38,11 @@ import numpy as np
 from scipy import sparse
 from scipy.linalg import null_space
 
-from .. import _checks
-from ..errors import DeconflictError, InvalidInputError
+from ... import _checks
+from ...errors import DeconflictError, InvalidInputError
 from ..formulation import InstantaneousNLP
-from ..options import OWN_RULES, SolverOptions
-from ..status import Status
+from ...options import OWN_RULES, SolverOptions
+from ...status import Status
 from . import BackendResult
 
 MAX_ITER = 300            # (a crawl along a nearly flat valley, a turn onset and the entry window's end moving

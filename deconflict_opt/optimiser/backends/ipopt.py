@@ -8,8 +8,8 @@ import time
 import numpy as np
 
 from ..formulation import InstantaneousNLP
-from ..options import OWN_RULES, SolverOptions
-from ..status import Status
+from ...options import OWN_RULES, SolverOptions
+from ...status import Status
 from . import BackendResult
 
 STATUS = {

@@ -15,7 +15,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from ..formulation import CompiledNLP
-from ..status import Status
+from ...status import Status
 from . import BackendResult
 
 CONSTRAINT_MARGIN = 1e-9

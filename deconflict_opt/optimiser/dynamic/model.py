@@ -1,6 +1,6 @@
 """One encounter in the dynamic NLP's terms: motion kinds, parameters, bounds and starts.
 
-The optimiser's enumeration (:mod:`.optimiser`) is shared with the instantaneous model: a start is an
+The optimiser's enumeration (:mod:`..search`) is shared with the instantaneous model: a start is an
 instantaneous motion (a course change and a speed per UAV, from the analytic method), which fixes the
 discrete choices here — each pair's passing side, each UAV's turn direction and course window, its
 speed law (braking mode) — and seeds the continuous variables (onsets at 0, the exit after the evasion
@@ -18,12 +18,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import closest_search
-from .dynamic_formulation import UAV_PARAMETERS, DynamicStructure, dip_margin, dynamic_nlp_for
-from .dynamics import PASSIVE_FLOOR, SETTLE_LAGS, MotionKind, SpeedLaw, law_names, transient_duration
-from .errors import InvalidInputError
-from .formulation import SolverStart, SolveSetup, objective_scale, warm_choice
-from .options import Weights
+from .. import closest_search
+from .formulation import UAV_PARAMETERS, DynamicStructure, dip_margin, dynamic_nlp_for
+from ...dynamics import PASSIVE_FLOOR, SETTLE_LAGS, MotionKind, SpeedLaw, law_names, transient_duration
+from ...errors import InvalidInputError
+from ..formulation import SolverStart, SolveSetup, objective_scale, warm_choice
+from ...options import Weights
 
 FEAS_TOL = 1e-9
 """Largest accepted constraint value (constraints are dimensionless: units of d² or relative speed)."""

@@ -28,8 +28,9 @@ import casadi as ca
 ENV = "DECONFLICT_OPT_CACHE_DIR"
 DISABLED = ("", "off")
 """Values of :data:`ENV` that disable the cache."""
-SOURCES = ("formulation", "dynamic_formulation", "closest_search", "dynamics", "nlp_cache")
-"""The package's modules whose code decides the graphs (their source is part of the key)."""
+SOURCES = ("optimiser/formulation.py", "optimiser/dynamic/formulation.py", "optimiser/closest_search.py",
+           "dynamics.py", "optimiser/nlp_cache.py")
+"""The package's modules whose code decides the graphs (their source is part of the key), by path in the package."""
 FORMAT = 1
 SUFFIX = ".casadi"
 
@@ -46,12 +47,12 @@ def directory() -> Path | None:
 @functools.cache
 def fingerprint() -> str:
     """A hash of what, besides the structure, the stored graphs depend on: versions and source code."""
-    from . import __version__
+    from .. import __version__
 
     digest = hashlib.sha256(f"{FORMAT} {__version__} {ca.__version__}".encode())
-    here = Path(__file__).parent
+    package = Path(__file__).parents[1]
     for name in SOURCES:
-        digest.update((here / f"{name}.py").read_bytes())
+        digest.update((package / name).read_bytes())
     return digest.hexdigest()
 
 

@@ -29,8 +29,8 @@ import casadi as ca
 import numpy as np
 
 from . import nlp_cache
-from .dynamics import SpeedLaw
-from .options import OWN_RULES, SolverOptions
+from ..dynamics import SpeedLaw
+from ..options import OWN_RULES, SolverOptions
 
 
 class SeparationRows:

@@ -36,9 +36,9 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from .closest_search import newton_search
-from .dynamics import Motion, MotionKind, SpeedLaw
-from .formulation import Buffered, CompiledNLP, SeparationRows, compiled
+from ..closest_search import newton_search
+from ...dynamics import Motion, MotionKind, SpeedLaw
+from ..formulation import Buffered, CompiledNLP, SeparationRows, compiled
 
 UAV_PARAMETERS = ("x0", "y0", "k0", "v0", "omega", "tau", "kdrag", "v_p", "accel", "sigma",
                   "wk", "wv", "wt", "vbar", "abar")
@@ -290,5 +290,5 @@ def dip_margin(f, vbar, abar, h):
 
 
 def dynamic_nlp_for(structure: DynamicStructure) -> tuple[DynamicNLP, bool]:
-    """The compiled dynamic NLP of a structure (see :func:`.formulation.compiled`)."""
+    """The compiled dynamic NLP of a structure (see :func:`..formulation.compiled`)."""
     return compiled(structure, DynamicNLP)
