@@ -30,6 +30,7 @@ import numpy as np
 
 from . import nlp_cache
 from ..dynamics import SpeedLaw
+from .choices import Side
 from ..options import OWN_RULES, SolverOptions
 
 
@@ -135,7 +136,7 @@ class SolverStart:
     hessian: np.ndarray | None = None
     values: Mapping[tuple[int, str], float] | None = None
     """Physical values by (UAV, variable name), the windows' by (-1, name)."""
-    sides: tuple[int, ...] = ()
+    sides: tuple[Side, ...] = ()
     laws: tuple[SpeedLaw, ...] = ()
     exit_lag: float = 1.0
 

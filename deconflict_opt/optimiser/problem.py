@@ -12,6 +12,7 @@ from ..angles import FULL_CIRCLE, arcs_complement, arcs_intersection, wrap_pm180
 from ..encounter import Encounter
 from ..errors import InvalidInputError
 from ..options import Limits, Weights
+from .choices import Side
 from .dynamic.model import needs_dynamics
 from .formulation import Parameters, Structure
 
@@ -108,18 +109,18 @@ class Problem:
 
     def parameters(self, sides, objective_scale: float = 1.0) -> np.ndarray:
         gamma = np.array([c.gamma(s) for c, s in zip(self.cones, sides)])
-        sign = np.array([1.0 if s == 1 else -1.0 for s in sides])
+        sign = np.array([Side(s).sign for s in sides])
         return Parameters(self.course0, self.speed0, self.course_weight, self.speed_weight, gamma, sign,
                           objective_scale).vector()
 
-    def sides_at(self, theta, speed) -> tuple[int, ...]:
+    def sides_at(self, theta, speed) -> tuple[Side, ...]:
         """Passing side of every pair at a motion: the cone boundary it is beyond (or nearest to)."""
         k = self.course0 + theta
         sides = []
         for (a, b), cone in zip(self.structure.rows, self.cones):
             kb, vb = (k[b], speed[b]) if b >= 0 else (0.0, 0.0)
             m1, m2 = (cone.margin(s, k[a], speed[a], kb, vb) for s in (1, 2))
-            sides.append(1 if m1 <= m2 else 2)
+            sides.append(Side.FIRST if m1 <= m2 else Side.SECOND)
         return tuple(sides)
 
     def snapped(self, theta, speed):

@@ -14,6 +14,7 @@ from ..dynamics import PASSIVE_FLOOR, SpeedLaw, law_names
 from ..resolution import Alternative
 from ..status import Status
 from .backends import BackendResult
+from .choices import Side, TurnDirection
 from .dynamic.model import ChoiceStart, DynamicModel
 from .formulation import SolverStart, SolveSetup, objective_scale, warm_choice
 from .problem import STOP_TOL, Problem
@@ -65,7 +66,7 @@ class Answer:
     objective: float
     motion: object
     result: BackendResult
-    sides: tuple[int, ...]
+    sides: tuple[Side, ...]
     setup: SolveSetup
 
     @property
@@ -111,7 +112,7 @@ class Search:
         for start in starts:
             self.attempt(start.label, start.theta, start.speed, start.forced, start.distinct)
         worst = problem.worst_pair()
-        for side in (1, 2):  # both passing sides of the worst pair, whatever the starts gave
+        for side in Side:  # both passing sides of the worst pair, whatever the starts gave
             if not any(alt.sides[worst] == side for alt in self.tried):
                 first = starts[0]
                 self.attempt(f"{first.label}, worst pair forced to side {side}", first.theta, first.speed,
@@ -175,7 +176,7 @@ class Search:
         problem = self.problem
         if len(self.tried) >= self.limit or self.budget.exhausted():
             return
-        sides = tuple(forced.get(q, side) for q, side in enumerate(problem.sides_at(theta, speed)))
+        sides = tuple(Side(forced.get(q, side)) for q, side in enumerate(problem.sides_at(theta, speed)))
         setup = self.prepare(theta, speed, sides, laws, exit_lag, self.warm if from_warm else previous)
         if from_warm and warm_choice(self.warm, setup.key[0]) is None:
             return  # the warm Resolution is of another NLP structure: nothing to start from
@@ -293,7 +294,7 @@ class DynamicSearch(Search):
         self.limit, first = math.inf, len(self.answers)
         names, turns = self.problem.names, self.problem.structure.turn
         for choice in choices:
-            directions = [f"{name} {'left' if t < 0.0 else 'right'}" for name, t, may in zip(names, choice.theta, turns) if may]
+            directions = [f"{name} {TurnDirection.of(t).label}" for name, t, may in zip(names, choice.theta, turns) if may]
             label = f"screen: sides {choice.sides}, {', '.join(directions) or 'no turns'}, laws {law_names(choice.laws)}"
             starts = [(choice, "nearest", 1.0)] + [(self.model.random_start(choice, rng, SCREEN_MAX_TURN),
                                                     f"random {k + 1}", float(rng.uniform(0.5, 2.0)))
@@ -365,7 +366,7 @@ class DynamicSearch(Search):
         no start is beyond; the cheapest answer or None."""
         rows = len(self.problem.structure.rows)
         for start in starts if rows <= MAX_SIDE_ROWS else ():
-            for sides in itertools.product((1, 2), repeat=rows):
+            for sides in itertools.product(Side, repeat=rows):
                 self.attempt(f"{start.label}, sides {sides}", start.theta, start.speed, dict(enumerate(sides)), False)
         return self.best()
 

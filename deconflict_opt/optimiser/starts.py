@@ -14,6 +14,7 @@ from ..angles import arcs_contain, wrap_pi, wrap_pm180_deg
 from ..errors import InvalidTypeError
 from ..resolution import Resolution
 from ..status import Status
+from .choices import Side
 from .problem import Problem
 
 MAX_PAIR_STARTS = 2
@@ -42,7 +43,7 @@ def pair_starts(problem: Problem, a: int, b: int):
     label = f"{ua.name}-{ub.name}"
     q = problem.structure.pairs.index((a, b) if a < b else (b, a))
     produced = False
-    for side in (1, 2):
+    for side in Side:
         theta, speed = np.zeros(len(enc.uavs)), problem.speed0.copy()
         if ua.can_turn and ub.can_turn:
             r = nearest_safe_courses(pair, fa, fb, side=side)

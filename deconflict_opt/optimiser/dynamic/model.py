@@ -22,6 +22,7 @@ from .. import closest_search
 from .formulation import UAV_PARAMETERS, DynamicStructure, dip_margin, dynamic_nlp_for
 from ...dynamics import PASSIVE_FLOOR, SETTLE_LAGS, MotionKind, SpeedLaw, law_names, transient_duration
 from ...errors import InvalidInputError
+from ..choices import Side, TurnDirection
 from ..formulation import SolverStart, SolveSetup, objective_scale, warm_choice
 from ...options import Weights
 
@@ -113,7 +114,7 @@ class ChoiceStart:
     label: str
     theta: np.ndarray
     speed: np.ndarray
-    sides: tuple[int, ...]
+    sides: tuple[Side, ...]
     laws: tuple[SpeedLaw, ...]
     values: dict | None = None
     """The start of the solver's variables, physical, by (UAV, name) (the windows' by (-1, name)): an
@@ -224,7 +225,7 @@ class DynamicModel:
             out += [(max(lo, 0.0), hi)] if hi >= 0.0 else []
         return tuple(out)
 
-    def neighbours(self, setup: SolveSetup, motion: PlannedMotion, sides: tuple[int, ...]) -> list[ChoiceStart]:
+    def neighbours(self, setup: SolveSetup, motion: PlannedMotion, sides: tuple[Side, ...]) -> list[ChoiceStart]:
         """Starts of the discrete choices one change away from an answer's (its ``setup``, ``motion``
         and passing ``sides``): another speed law of one UAV, another course interval (direction or
         window) of one UAV (with the answer's sides, and with the sides its start is beyond), the other
@@ -253,7 +254,7 @@ class DynamicModel:
                         if beyond != sides:                               # on their other side)
                             out.append(start(f"{names[i]} course {label}, sides {beyond}", changed, speed, beyond, laws))
         for q in range(len(sides)):
-            flipped = sides[:q] + (3 - sides[q],) + sides[q + 1:]
+            flipped = sides[:q] + (Side(sides[q]).other,) + sides[q + 1:]
             out.append(start(f"{self.problem.row_names[q]} side {flipped[q]}", theta, speed, flipped, laws))
         return out
 
@@ -280,7 +281,7 @@ class DynamicModel:
                 v = speed.copy()
                 for i, law in enumerate(laws):
                     v = self.fitted_speed(i, law, v)
-                for sides in itertools.product((1, 2), repeat=rows):
+                for sides in itertools.product(Side, repeat=rows):
                     out.append(ChoiceStart(f"every choice: sides {sides}, laws {law_names(laws)}", np.array(thetas), v,
                                            sides, laws))
         return out
@@ -315,10 +316,11 @@ class DynamicModel:
         lo, hi = interval
         left = hi <= 0.0 and lo < 0.0
         nearest = (hi if hi < 0.0 else -1e-300) if left else lo
-        out = [(f"{'left' if left else 'right'} from {math.degrees(nearest):.3g}°", nearest)]
+        direction = (TurnDirection.LEFT if left else TurnDirection.RIGHT).label
+        out = [(f"{direction} from {math.degrees(nearest):.3g}°", nearest)]
         mirrored = -theta
         if lo <= mirrored <= hi and abs(mirrored - nearest) > BARELY_TURNS:
-            out.append((f"{'left' if left else 'right'}, mirrored {math.degrees(mirrored):.3g}°", mirrored))
+            out.append((f"{direction}, mirrored {math.degrees(mirrored):.3g}°", mirrored))
         return out
 
     def fitted_speed(self, i: int, law: SpeedLaw, speed) -> np.ndarray:
@@ -357,7 +359,7 @@ class DynamicModel:
         t = time.perf_counter()
         nlp, built = dynamic_nlp_for(structure)
         self.build_time += time.perf_counter() - t if built else 0.0
-        sigma = np.where(np.asarray(theta) < 0.0, -1.0, 1.0)
+        sigma = np.array([float(TurnDirection.of(t)) for t in theta])
         uav = dict(self.uav, sigma=sigma)
         bounds = np.array([self._bounds(i, name, theta, speed, sigma, laws) for i, name in structure.variables])
         # (a hovering UAV that may only brake has V̄ = 0: its speed, fixed at 0, is scaled by 1 m/s)
@@ -366,7 +368,7 @@ class DynamicModel:
         lbx, ubx = bounds[:, 0] / scale, bounds[:, 1] / scale
         x0 = np.clip(bounds[:, 2] / scale, lbx, ubx)
         windows = tuple(tuple(b[:2]) for b, (_, name) in zip(bounds, structure.variables) if name == "theta")
-        rows = dict(self.rows, side_e=np.array([1.0 if s == 1 else -1.0 for s in sides]))
+        rows = dict(self.rows, side_e=np.array([Side(s).sign for s in sides]))
 
         def pack(rows, objective_scale=1.0):
             return nlp.pack(uav, rows, scale, self.entry_cap, objective_scale)
