@@ -29,8 +29,9 @@ import casadi as ca
 import numpy as np
 
 from . import nlp_cache
-from .dynamics import SpeedLaw
-from .options import OWN_RULES, SolverOptions
+from ..dynamics import SpeedLaw
+from .choices import Side
+from ..options import OWN_RULES, SolverOptions
 
 
 class SeparationRows:
@@ -135,7 +136,7 @@ class SolverStart:
     hessian: np.ndarray | None = None
     values: Mapping[tuple[int, str], float] | None = None
     """Physical values by (UAV, variable name), the windows' by (-1, name)."""
-    sides: tuple[int, ...] = ()
+    sides: tuple[Side, ...] = ()
     laws: tuple[SpeedLaw, ...] = ()
     exit_lag: float = 1.0
 
