@@ -237,3 +237,36 @@ def test_every_shipped_model_has_a_sourced_autopilot():
         path = Path(__file__).resolve().parents[1] / "models" / f"{name}.toml"
         for key, entry in tomllib.loads(path.read_text(encoding="utf-8"))["autopilot"].items():
             assert isinstance(entry.get("source"), str) and entry["source"].strip(), (name, key)
+
+
+def test_the_guidance_is_the_linear_law_near_the_track_and_bounded_far_from_it():
+    """Small cross-track errors get the designed linear feedback; any error at most the intercept angle."""
+    bound = math.radians(autopilot.INTERCEPT_DEG)
+    gain = 0.05
+    for cross in (1e-6, -1e-6, 1e-3):
+        assert autopilot.intercept(cross, gain) == pytest.approx(-gain * cross, rel=1e-6)
+    for cross in (10.0, 1e3, 1e9, -1e9):
+        value = autopilot.intercept(cross, gain)
+        assert abs(value) < bound and math.copysign(1.0, value) == -math.copysign(1.0, cross)
+    assert autopilot.intercept(1e12, gain) == pytest.approx(-bound, rel=1e-9)
+    far = [abs(autopilot.intercept(e, gain)) for e in np.geomspace(1e-3, 1e6, 50)]
+    assert np.all(np.diff(far) > 0.0)  # monotone: a farther UAV flies toward its track more steeply
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_an_offset_of_any_size_is_captured_without_overshoot(name):
+    """Offsets from the design step to forty times it, both signs, at the slowest and fastest design speeds:
+    each captured (within 1e-3 of the step) with at most 0.5 % overshoot (a linear cross-track law left the
+    multirotor circling 50 m off at 3 m/s, and the fixed wing overshooting 300 m by 8 %)."""
+    v = Vehicle.load(name)
+    d = autopilot.design(v)
+    slowest = min(-max(p) for p in d.heading.poles + d.speed.poles)
+    for speed in (d.heading.speeds[0], d.heading.speeds[-1]):
+        for size in (1.0, 10.0, 40.0):
+            for sign in (1.0, -1.0):
+                step = sign * size * v.autopilot.design_step
+                duration = autopilot.STEP_TIME_CONSTANTS / slowest + 3.0 * abs(step) / speed
+                t, y = autopilot.step_response(d, "heading", speed, step, duration)
+                y = sign * y  # (toward the track: from 0 up to |step|)
+                assert y[-1] == pytest.approx(abs(step), rel=1e-3), (speed, step)
+                assert y.max() <= abs(step) * 1.005 and y.min() >= -1e-6 * abs(step), (speed, step)

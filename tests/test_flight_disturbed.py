@@ -71,3 +71,45 @@ def test_sampled_law_is_held_and_its_output_arrives_after_the_delay():
     assert calls == pytest.approx(list(samples[samples < 3.0]))
     rising = times[np.argmax(flown.airspeed > SPEED + 1e-12)]
     assert rising == pytest.approx(1.1 + 0.01, abs=1e-9)  # (the first boundary after the thrust starts)
+
+
+@pytest.mark.parametrize("name, speed, offset", [("multirotor", 8.0, 50.0), ("fixed_wing", 20.0, 300.0),
+                                                 ("paper", 8.0, 200.0)])
+def test_the_autopilot_captures_a_far_track_in_a_steady_crosswind_and_holds_it_without_error(name, speed, offset):
+    """The heading and speed autopilots, course and speed fed back from the ground navigation, started
+    ``offset`` m right of a track north in a 5 m/s wind from the east (across it): the bounded guidance
+    turns toward the track without circling (overshooting it by at most 0.5 % of the offset), and the UAV
+    then holds it with the heading crabbed into the wind and no steady cross-track error (a loop closed
+    on heading left 9τ·w)."""
+    from deconflict_opt.flight import autopilot
+
+    vehicle = Vehicle.load(name)
+    design = autopilot.design(vehicle)
+    laws = [(s.outfcn, list(s.input_labels)) for s in (autopilot.heading_autopilot(design),
+                                                      autopilot.speed_autopilot(design))]
+    trim = vehicle.braking.mu * speed * speed
+    duration = 4.0 * offset / speed + 200.0
+    times = np.arange(0.0, duration, min(vehicle.turn_lag, vehicle.autopilot.thrust_lag) / 10.0)
+    stage = np.stack([times[:-1], 0.5 * (times[:-1] + times[1:]), times[1:]], axis=1)
+
+    def law(n, j, x, y, course, ground_speed):
+        values = dict(x=x, y=y, x_ref=0.0, y_ref=speed * stage[n, j], course_ref=0.0, rate_ff=0.0,
+                      speed_ref=speed, thrust_ff=trim, course=course, speed=ground_speed)
+        return tuple(f(0.0, None, [values[k] for k in labels], {})[0] for f, labels in laws)
+
+    wind = Wind(5.0, 90.0)
+    steps = times.size - 1
+    zeros = np.zeros((steps, disturbed.STAGES))
+    flown = disturbed.fly(vehicle, law, disturbed.State(0.0, 0.0, speed, trim, offset, 0.0), times,
+                          disturbed.Air(wind.east, wind.north, zeros, zeros),
+                          disturbed.Sensor(*(np.zeros(steps) for _ in range(4))),
+                          disturbed.Sampling(np.zeros(steps, bool), 0.0))
+    reached = flown.x <= 0.0  # toward the track all the way until it reaches it (if it does: or from one side)
+    first = int(np.argmax(reached)) if reached.any() else flown.x.size
+    assert first > 0 and np.all(np.diff(flown.x[:first]) < 0.0)
+    assert flown.x.min() >= -5e-3 * offset
+    late = times >= duration - 20.0
+    assert np.abs(flown.x[late]).max() < 1e-3  # m: no steady cross-track error
+    assert np.abs(flown.course[late]).max() < 1e-6  # the ground course is the track's ...
+    crab = math.asin(wind.east / flown.airspeed[-1])  # ... with the heading into the wind
+    assert flown.heading[-1] == pytest.approx(-crab, abs=1e-6)

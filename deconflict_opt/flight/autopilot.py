@@ -10,7 +10,9 @@ Per UAV, with named signals (all SI, angles in radians):
   with the thrust lagging its command by ``thrust_lag`` after a saturation at
   ``[-μ v_p², max_thrust]`` (full reverse thrust *is* the active braking law, zero thrust the passive one).
 - **kinematics** (``course``, ``speed`` → ``x``, ``y``).
-- **heading autopilot** ``r_c = r_ff + k_K wrap(K_ref - K) - k_n e_n`` and **speed autopilot**
+- **heading autopilot** ``r_c = r_ff + k_K wrap(K_ref + δ(e_n) - K)``, ``δ`` the cross-track guidance's
+  course offset, ``-(k_n / k_K) e_n`` for small errors and bounded by ``INTERCEPT_DEG`` for large ones
+  (a vector field for a straight track, :func:`intercept`), and **speed autopilot**
   ``T_c = T_ff + m (k_V (V_ref - V) - k_s e_s)``, ``e_n`` and ``e_s`` the cross- and along-track position
   errors (outputs ``cross_err``, ``along_err``; from ``x``, ``y`` and the references): two degrees of freedom — the planned turn-rate command
   and the thrust that makes the plant follow the planned speed (``T_ff = m V̇_ref + μ V_ref²``) are the
@@ -56,6 +58,10 @@ DESIGN_RTOL, DESIGN_ATOL = 1e-7, 1e-6
 """Integration tolerances of the design's step responses (positions to ~1e-5 m: far below OVERSHOOT_TOL)."""
 STEP_TIME_CONSTANTS = 15.0
 """Length of a design step response, in slowest closed-loop time constants."""
+
+INTERCEPT_DEG = 60.0
+"""The largest angle (degrees) between the commanded course and the reference course that the cross-track
+guidance asks for (:func:`intercept`): a far-off UAV flies toward its track at this angle."""
 
 REFERENCES = ("x_ref", "y_ref", "course_ref", "rate_ff", "speed_ref", "thrust_ff")
 """Inputs of :func:`uav_system`: the planned motion and its feedforward commands."""
@@ -220,6 +226,16 @@ class Design:
 _POSITION = ["x", "y", "x_ref", "y_ref", "course_ref"]
 
 
+def intercept(cross: float, gain: float) -> float:
+    """The guidance's course offset (rad) from the reference course for a cross-track error ``cross`` (m,
+    right of the track positive): ``-gain·cross`` for small errors (the linear design's ``k_n / k_K``),
+    bounded by :data:`INTERCEPT_DEG` for large ones — a vector field for a straight track
+    (``-χ∞ (2/π) atan(gain·cross / (χ∞ 2/π))``), so that a UAV of any offset flies toward its track at
+    most that steeply and captures it instead of turning in circles."""
+    bound = math.radians(INTERCEPT_DEG) * 2.0 / math.pi
+    return -bound * math.atan(gain * cross / bound)
+
+
 def heading_autopilot(design: Design):
     """``x``, ``y``, ``x_ref``, ``y_ref``, ``course_ref``, ``rate_ff``, ``speed_ref``, ``course`` →
     ``rate_cmd``, ``cross_err``."""
@@ -228,7 +244,7 @@ def heading_autopilot(design: Design):
     def output(t, x, u, params):
         cross = track_errors(*u[:5])[1]
         k_course, k_cross = ch.gains_at(u[6])
-        return [u[5] + k_course * _wrap(u[4] - u[7]) - k_cross * cross, cross]
+        return [u[5] + k_course * _wrap(u[4] + intercept(cross, k_cross / k_course) - u[7]), cross]
 
     return _ct().nlsys(None, output, inputs=_POSITION + ["rate_ff", "speed_ref", "course"],
                        outputs=["rate_cmd", "cross_err"], name="heading_autopilot")
