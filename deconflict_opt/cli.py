@@ -148,10 +148,21 @@ def _solve_report(scenario, res, check, factor: float) -> str:
              f"objective {res.objective:.6g} = {objective_terms(scenario.weights, res.dynamic)}",
              *_summary_lines(summary),
              f"method {res.stats.method}, {res.stats.starts} starts, solve {res.stats.solve_time:.3f} s "
-             f"(+ build {res.stats.build_time:.3f} s)",
+             f"(+ build {res.stats.build_time:.3f} s)", *_coverage_lines(res.coverage),
              "", *_manoeuvre_table(scenario.encounter, res), *_positions_table(scenario.frame, _key_points(res)),
              "", _close_heading(summary, "pairs")]
     return "\n".join(lines + _separation_table(res, check, summary))
+
+
+def _coverage_lines(coverage) -> list[str]:
+    """What the search covered of the dynamic model's discrete choices (none for the instantaneous model)."""
+    if coverage is None:
+        return []
+    what = "combinations of passing sides, turn directions and speed laws"
+    if coverage.every_one_solved:
+        return [f"discrete choices: every one of the {coverage.combinations} {what} solved"]
+    return [f"discrete choices: {coverage.combinations} {what}, not each solved (the best of those the "
+            "search reached)"]
 
 
 def _manoeuvre_table(enc, res) -> list[str]:
@@ -294,6 +305,8 @@ def _solve_json(res, check, frame: LocalFrame | None = None) -> dict:
         "schema_version": JSON_SCHEMA_VERSION, "status": res.status.value, "reason": res.reason,
         "objective": res.objective, "method": res.stats.method, "verified": check.ok, "d_min": res.encounter.d_min,
         **_summary_json(summarise(res)), "origin": _origin_json(frame),
+        "discrete_choices": None if res.coverage is None else {"combinations": res.coverage.combinations,
+                                                               "every_one_solved": res.coverage.every_one_solved},
         "manoeuvres": [{"uav": m.uav, "course_deg": m.course_deg, "course_change_deg": m.course_change_deg,
                         "speed": m.speed, "turn_onset": m.turn_onset, "brake_onset": m.brake_onset,
                         "braking": m.braking, "return_time": m.return_time,

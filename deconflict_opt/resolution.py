@@ -161,6 +161,25 @@ class Verification:
 
 
 @dataclass(frozen=True)
+class ChoiceCoverage:
+    """How much of the dynamic model's discrete choices the search solved.
+
+    Attributes
+    ----------
+    combinations : int
+        Every combination of a passing side per pair (and UAV-zone row), a course interval (turn
+        direction and allowed window) per UAV that may turn and a speed law per UAV that may change speed.
+    every_one_solved : bool
+        Whether the search solved each of them (the screen: from its nearest start and a random one; a
+        combination's NLP is not convex, so each is a multi-start local search). When False, the answer is
+        the best of the combinations the starts and refinements reached, not proven best over all.
+    """
+
+    combinations: int
+    every_one_solved: bool
+
+
+@dataclass(frozen=True)
 class Resolution:
     """Result of :func:`deconflict_opt.solve`.
 
@@ -193,6 +212,9 @@ class Resolution:
     warm : SolverStart or None
         The answer's solution, multipliers and discrete choice, where a re-plan starts
         (``solve(..., warm_start=res, keep_choice=True)``); None when no NLP answer was found.
+    coverage : ChoiceCoverage or None
+        How many combinations of discrete choices the dynamic model has and whether every one was solved
+        (None for the instantaneous model and for answers without a search).
     """
 
     status: Status
@@ -210,6 +232,7 @@ class Resolution:
     warm: SolverStart | None = field(default=None, repr=False, compare=False)
     offset: Mapping[str, float] = field(default_factory=dict)
     dynamic: bool = False
+    coverage: ChoiceCoverage | None = None
 
     def __post_init__(self) -> None:
         # normalised here, where every solver's answer passes, so that the objects, tables and JSON agree

@@ -609,3 +609,16 @@ def test_bad_solver_options_are_refused_before_solving(flag, value, words, capsy
 def test_solver_options_are_refused_with_the_analytic_method(capsys):
     assert main(["solve", str(EXAMPLES_DIR / "fig7.toml"), "--method", "analytic", "--max-iter", "5"]) == 2
     assert "--max-iter: options of the NLP methods, not of --method analytic" in capsys.readouterr().err
+
+
+def test_the_report_says_whether_every_discrete_choice_was_solved(capsys):
+    """Figure 9 (two 'paper' UAVs that may only change speed): 2 sides x 2 braking laws each = 8
+    combinations, every one solved; the instantaneous Figure 7 reports none (null)."""
+    import json
+
+    assert main(["solve", str(EXAMPLES_DIR / "fig9.toml"), "--json", "--quiet"]) == 0
+    assert json.loads(capsys.readouterr().out)["discrete_choices"] == {"combinations": 8, "every_one_solved": True}
+    assert main(["solve", str(EXAMPLES_DIR / "fig9.toml"), "--quiet"]) == 0
+    assert "discrete choices: every one of the 8 combinations" in capsys.readouterr().out
+    assert main(["solve", str(EXAMPLES_DIR / "fig7.toml"), "--json", "--quiet"]) == 0
+    assert json.loads(capsys.readouterr().out)["discrete_choices"] is None

@@ -532,9 +532,25 @@ def test_the_screen_solves_every_discrete_choice_and_lists_each():
                                                               ("active", "passive"), ("active", "passive"))}
     assert {a.label.rsplit(", ", 1)[0] for a in screened} == expected
     assert len(screened) == 2 * len(expected)
+    assert res.coverage == dc.resolution.ChoiceCoverage(len(expected), True)
     assert res.status is dc.Status.OPTIMAL and res.verify().ok
     cheapest = min(a.objective for a in screened if a.status is dc.Status.OPTIMAL)
     assert res.objective <= cheapest * (1 + 1e-6)  # (the answer is no dearer than any screened choice)
+
+
+def test_a_search_without_the_screen_says_its_answer_is_not_proven_over_every_choice(monkeypatch):
+    """Beyond MAX_SCREEN_CHOICES (three UAVs: 512) no screen runs, and the Resolution says so (as does a
+    two-UAV search with the limit lowered, which counts its combinations alike); the instantaneous model
+    has no coverage to report."""
+    from deconflict_opt.optimiser import search
+    from validation.dynamic import encounter
+
+    monkeypatch.setattr(search, "MAX_SCREEN_CHOICES", 0)
+    res = dc.solve(encounter(10), method="sqp", qp_solver="daqp")
+    assert res.status is dc.Status.OPTIMAL and res.coverage == dc.resolution.ChoiceCoverage(32, False)
+    assert not any(a.label.startswith("screen: ") for a in res.alternatives)
+    ideal = dc.solve(dc.Encounter.from_pair(EXAMPLES["fig7"][1], dc.Vehicle.ideal()))
+    assert ideal.coverage is None
 
 
 @pytest.mark.parametrize("method", ["ipopt", "sqp"])

@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 from ..angles import wrap_pm180_deg
-from ..resolution import Manoeuvre, PairSeparation, Resolution, SolverStats, speed_unchanged
+from ..resolution import ChoiceCoverage, Manoeuvre, PairSeparation, Resolution, SolverStats, speed_unchanged
 from ..status import Status
 from ..budget import Budget
 from .formulation import SolverStart
@@ -47,7 +47,8 @@ def answer_resolution(problem: Problem, search: Search, best: Answer, stats: Sol
                        hessian=res.hessian, sides=sides, laws=setup.laws, exit_lag=setup.key[-1] if model else 1.0)
     if model:
         motion = dataclasses.replace(motion, closest=model.closest(setup, motion))
-        return dynamic_resolution(problem, motion, objective, stats, search.tried, warm, status, reason)
+        return dynamic_resolution(problem, motion, objective, stats, search.tried, warm, status, reason,
+                                  coverage=search.coverage())
     k, sp = motion
     return instantaneous_resolution(problem, status, reason, k, sp, objective, stats, search.tried, warm)
 
@@ -77,7 +78,7 @@ def recovery_resolution(problem: Problem, recovered: Recovery, stats: SolverStat
 
 
 def dynamic_resolution(problem, motion, objective, stats, alternatives, warm=None, status=Status.OPTIMAL,
-                       reason="") -> Resolution:
+                       reason="", coverage: ChoiceCoverage | None = None) -> Resolution:
     """The Resolution of a dynamic answer (``motion``: a :class:`.PlannedMotion` whose ``closest`` approaches
     :meth:`.DynamicModel.closest` refined); separations as planned (``verify()`` flies
     them independently)."""
@@ -99,5 +100,5 @@ def dynamic_resolution(problem, motion, objective, stats, alternatives, warm=Non
                       objective=float(objective), stats=stats, alternatives=tuple(alternatives),
                       speed_bounds=problem.speed_bounds, max_course_change_deg=problem.limits.max_course_change_deg,
                       zone_clearances=tuple(rows[pairs:]), warm=warm,
-                      offset=dict(zip(names, motion.offset.tolist())), dynamic=True)
+                      offset=dict(zip(names, motion.offset.tolist())), dynamic=True, coverage=coverage)
 

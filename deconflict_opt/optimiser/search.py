@@ -11,7 +11,7 @@ import numpy as np
 from ..angles import wrap_pi
 from ..budget import Budget
 from ..dynamics import PASSIVE_FLOOR, SpeedLaw, law_names
-from ..resolution import Alternative
+from ..resolution import Alternative, ChoiceCoverage
 from ..status import Status
 from .backends import BackendResult
 from .choices import Side, TurnDirection
@@ -244,6 +244,12 @@ class DynamicSearch(Search):
         self.model = model
         self.recovered: Recovery | None = None
         """When no manoeuvre keeps the required distances: the largest share of them one kept (:meth:`continuation`)."""
+        self.screened = False
+        """Whether the screen solved every discrete choice (:meth:`screen`)."""
+
+    def coverage(self) -> ChoiceCoverage:
+        """How many combinations of discrete choices the model has, and whether the screen solved each."""
+        return ChoiceCoverage(self.model.choice_count(), self.screened)
 
     def rescaled(self) -> Answer | None:
         """The best answer as it is: the dynamic model's refinements re-solve it from its own solution."""
@@ -303,6 +309,7 @@ class DynamicSearch(Search):
                 self.attempt(f"{label}, {kind}", start.theta, start.speed, dict(enumerate(start.sides)), True,
                              start.laws, lag, backend=slsqp.solve)
         screened = [a for a in self.answers[first:] if a.objective < best.objective * (1.0 - RESTART_GAIN)]
+        self.screened = not self.budget.exhausted()  # (a budget that ran out skipped the rest)
         for answer in cheapest_by_choice(screened)[:POLISHED_CHOICES]:
             a_setup = answer.setup
             self.attempt(f"choice {answer.sides}, polished from the screen", answer.motion.theta, answer.motion.v_e,

@@ -286,6 +286,14 @@ class DynamicModel:
                                            sides, laws))
         return out
 
+    def choice_count(self) -> int:
+        """How many combinations :meth:`every_choice` gives: 2 sides per row × the course intervals of each
+        UAV that may turn × the speed laws of each UAV (counted without building them)."""
+        count = 2 ** len(self.problem.structure.rows)
+        for i in range(self.n):
+            count *= max(1, len(self.course_intervals(i))) * len(self.speed_laws(i))
+        return count
+
     def random_start(self, start: ChoiceStart, rng: np.random.Generator, max_turn: float) -> ChoiceStart:
         """Another start of ``start``'s discrete choice: each turning UAV's course change uniform in its
         course interval's part within ``max_turn`` (rad) of no turn (its nearest point when none is), each
