@@ -28,7 +28,7 @@ import numpy as np
 from benchmarks.analytic import median_time, record
 from deconflict_opt import Limits, Weights, solve
 from deconflict_opt.optimiser import search
-from deconflict_opt.optimiser.backends import ipopt, slsqp, sqp
+from deconflict_opt.optimiser.backends import NLPSolve, ipopt, slsqp, sqp
 from deconflict_opt.optimiser.dynamic.model import DynamicModel
 from deconflict_opt.optimiser.formulation import SolverStart
 from deconflict_opt.optimiser.problem import Problem
@@ -115,19 +115,21 @@ def _replan_row(n, enc, moved, full, method, qp, reps):
 
 def _nlp_row(n, kind, setup, mult, reps):
     """One NLP from one start (with its multipliers when warm) by each solver, SLSQP included."""
-    args = (setup.nlp, setup.x0, setup.p, setup.lbx, setup.ubx, 0.0, mult.lam_g, mult.lam_x)
-    hessian = mult.hessian  # the SQP's own warm start: its last Hessian
-    timings = {"ipopt": median_time(lambda: ipopt.solve(*args), reps),
-               "sqp/osqp": median_time(lambda: sqp.solve(*args, hessian0=hessian), reps),
-               "sqp/daqp": median_time(lambda: sqp.solve(*args, qp_solver="daqp", hessian0=hessian), reps),
-               "SLSQP": median_time(lambda: slsqp.solve(*args[:6]), reps)}
+    cold = NLPSolve(setup.nlp, setup.x0, setup.p, setup.lbx, setup.ubx)
+    warm = dataclasses.replace(cold, lam_g0=mult.lam_g, lam_x0=mult.lam_x)
+    with_hessian = dataclasses.replace(warm, hessian0=mult.hessian)  # the SQP's own warm start: its last Hessian
+    daqp = sqp.SqpOptions("daqp")
+    timings = {"ipopt": median_time(lambda: ipopt.solve(warm), reps),
+               "sqp/osqp": median_time(lambda: sqp.solve(with_hessian), reps),
+               "sqp/daqp": median_time(lambda: sqp.solve(with_hessian, daqp), reps),
+               "SLSQP": median_time(lambda: slsqp.solve(cold), reps)}
     fastest = min((k for k in timings if k != "SLSQP"), key=timings.get)
-    ours, theirs = sqp.solve(*args, qp_solver="daqp", hessian0=hessian), slsqp.solve(*args[:6])
+    ours, theirs = sqp.solve(with_hessian, daqp), slsqp.solve(cold)
     best, other = ours.objective, theirs.objective
     return (f"{n} UAVs: one NLP, {kind} ({setup.x0.size} variables, {setup.nlp.n_constraints} constraints)",
             ", ".join(f"{k} {1e3 * v:.1f} ms" for k, v in timings.items()),
             f"SLSQP/{fastest} time ratio {timings['SLSQP'] / timings[fastest]:.2f} (target >= 3); "
-            f"objectives differ by {abs(best - other) / best:.1e}; iterations ipopt {ipopt.solve(*args).iterations}, "
+            f"objectives differ by {abs(best - other) / best:.1e}; iterations ipopt {ipopt.solve(warm).iterations}, "
             f"sqp {ours.iterations}, SLSQP {theirs.iterations}")
 
 

@@ -36,7 +36,7 @@ def _single_nlp_times(enc: Encounter, weights: Weights, reps: int) -> dict:
     from deconflict_opt import Limits
     from deconflict_opt.optimiser.formulation import nlp_for
     from deconflict_opt.optimiser.problem import Problem
-    from deconflict_opt.optimiser.backends import ipopt, sqp, sqpmethod
+    from deconflict_opt.optimiser.backends import NLPSolve, ipopt, sqp, sqpmethod
 
     problem = Problem(enc, weights, Limits())
     nlp, _ = nlp_for(problem.structure)
@@ -44,7 +44,8 @@ def _single_nlp_times(enc: Encounter, weights: Weights, reps: int) -> dict:
     x0 = np.radians([8.1, 14.6])
     p = problem.parameters((2,), float(nlp.objective(x0, problem.parameters((2,)))))
     backends = {"ipopt": ipopt.solve, "sqp/osqp": sqp.solve, "sqpmethod": sqpmethod.solve}
-    return {name: median_time(lambda f=f: f(nlp, x0, p, lbx, ubx, 0.0), reps) for name, f in backends.items()}
+    problem = NLPSolve(nlp, x0, p, lbx, ubx)
+    return {name: median_time(lambda f=f: f(problem), reps) for name, f in backends.items()}
 
 
 def run(quick: bool) -> list[tuple[str, str, str]]:

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from deconflict_opt import InvalidInputError, InvalidTypeError, SolverOptions
-from deconflict_opt.optimiser.backends import ipopt, slsqp, sqp, sqpmethod
+from deconflict_opt.optimiser.backends import NLPSolve, backend, ipopt, slsqp, sqp, sqpmethod
 from deconflict_opt.optimiser.formulation import CompiledNLP
 from deconflict_opt.status import Status
 
@@ -59,17 +59,22 @@ def _hs43() -> Known:  # (Rosen-Suzuki)
 
 
 PROBLEMS = [_hs21(), _hs35(), _hs43()]
-BACKENDS = {"ipopt": ipopt.solve, "sqp": lambda *a: sqp.solve(*a, qp_solver="daqp"), "slsqp": slsqp.solve}
-WITH_OPTIONS = {"ipopt": ipopt.solve, "sqp": lambda *a, options: sqp.solve(*a, qp_solver="daqp", options=options),
+BACKENDS = {"ipopt": ipopt.solve, "sqp": lambda problem: sqp.solve(problem, sqp.SqpOptions("daqp")),
+            "slsqp": slsqp.solve}
+WITH_OPTIONS = {"ipopt": ipopt.solve, "sqp": lambda problem, options: sqp.solve(problem, sqp.SqpOptions("daqp", options)),
                 "sqpmethod": sqpmethod.solve}
 """The back-ends of the user's methods, which take :class:`SolverOptions`."""
+
+
+def _problem(known: Known) -> NLPSolve:
+    return NLPSolve(known.nlp, np.array(known.x0, float), np.array([1.0]), np.array(known.lbx, float),
+                    np.array(known.ubx, float))
 
 
 @pytest.mark.parametrize("backend", sorted(BACKENDS))
 @pytest.mark.parametrize("known", PROBLEMS, ids=lambda k: k.name)
 def test_backend_reaches_the_known_optimum(known, backend):
-    res = BACKENDS[backend](known.nlp, np.array(known.x0, float), np.array([1.0]), np.array(known.lbx, float),
-                            np.array(known.ubx, float), 0.0)
+    res = BACKENDS[backend](_problem(known))
     assert res.status is Status.OPTIMAL, res.reason
     assert res.objective == pytest.approx(known.f_star, rel=1e-6, abs=1e-8)
     assert res.x == pytest.approx(np.array(known.x_star), abs=1e-4)
@@ -79,14 +84,13 @@ def test_backend_reaches_the_known_optimum(known, backend):
 def test_slsqp_reports_a_failure_as_a_status_not_an_exception():
     x = ca.SX.sym("x", 1)  # x >= 1 and x <= -1: incompatible constraints
     nlp = PlainNLP(x[0] ** 2, ca.vertcat(1 - x[0], x[0] + 1), x)
-    res = slsqp.solve(nlp, np.array([0.0]), np.array([1.0]), np.array([-10.0]), np.array([10.0]), 0.0)
+    res = slsqp.solve(NLPSolve(nlp, np.array([0.0]), np.array([1.0]), np.array([-10.0]), np.array([10.0])))
     assert res.status is not Status.OPTIMAL
     assert res.reason
 
 
 def _solved(known: Known, backend: str, options: SolverOptions):
-    return WITH_OPTIONS[backend](known.nlp, np.array(known.x0, float), np.array([1.0]), np.array(known.lbx, float),
-                                 np.array(known.ubx, float), 0.0, None, None, options=options)
+    return WITH_OPTIONS[backend](_problem(known), options)
 
 
 @pytest.mark.parametrize("backend", sorted(WITH_OPTIONS))
@@ -119,3 +123,19 @@ def test_a_looser_tolerance_stops_no_later_near_the_optimum(backend):
 def test_bad_solver_options_name_the_field(fields, error, words):
     with pytest.raises(error, match=words.replace(".", r"\.").replace("(", r"\(")):
         SolverOptions(**fields)
+
+
+def test_the_registry_names_each_backend_with_its_options():
+    """Every registered back-end solves HS43 through the registry with its own default options; an unknown
+    name is the library's error naming the known ones."""
+    from deconflict_opt.errors import InvalidInputError
+
+    for name, options in (("ipopt", SolverOptions), ("sqp", sqp.SqpOptions), ("sqpmethod", SolverOptions),
+                          ("slsqp", slsqp.SlsqpOptions)):
+        chosen = backend(name)
+        assert chosen.name == name and chosen.options is options
+        options = sqp.SqpOptions("daqp") if name == "sqp" else None
+        res = chosen(_problem(PROBLEMS[2]), options)
+        assert res.status is Status.OPTIMAL and res.objective == pytest.approx(PROBLEMS[2].f_star, rel=1e-6)
+    with pytest.raises(InvalidInputError, match="back-end must be one of"):
+        backend("nonsense")

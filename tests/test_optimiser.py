@@ -430,7 +430,7 @@ def test_sqp_leaves_a_saddle_point_along_its_negative_curvature(escapes, monkeyp
     (daqp: its steps are exact, where OSQP's rounding in x₂ grows along the negative curvature)."""
     import casadi as ca
 
-    from deconflict_opt.optimiser.backends import sqp
+    from deconflict_opt.optimiser.backends import NLPSolve, sqp
     from deconflict_opt.optimiser.formulation import CompiledNLP
 
     class Saddle(CompiledNLP):
@@ -440,8 +440,8 @@ def test_sqp_leaves_a_saddle_point_along_its_negative_curvature(escapes, monkeyp
 
     if escapes is not None:
         monkeypatch.setattr(sqp, "MAX_ESCAPES", escapes)
-    res = sqp.solve(Saddle(), np.array([0.5, 0.0]), np.array([1.0]), -np.ones(2), np.ones(2), np.zeros(1),
-                    qp_solver="daqp")
+    res = sqp.solve(NLPSolve(Saddle(), np.array([0.5, 0.0]), np.array([1.0]), -np.ones(2), np.ones(2), np.zeros(1)),
+                    sqp.SqpOptions("daqp"))
     assert res.status is Status.OPTIMAL
     if escapes == 0:
         assert res.objective == pytest.approx(0.0, abs=1e-12)

@@ -13,7 +13,8 @@ from ..budget import Budget
 from ..dynamics import PASSIVE_FLOOR, SpeedLaw, law_names
 from ..resolution import Alternative, ChoiceCoverage
 from ..status import Status
-from .backends import BackendResult
+from . import backends
+from .backends import BackendResult, NLPSolve
 from .choices import Side, TurnDirection
 from .dynamic.model import ChoiceStart, DynamicModel
 from .formulation import SolverStart, SolveSetup, objective_scale, warm_choice
@@ -189,11 +190,12 @@ class Search:
         source = previous if previous is not None and previous.lam_g is not None else self.warm  # (a restart's own)
         mult = (source.multipliers_for((sides, setup.key)) if source is not None else None) or SolverStart()
         built = setup.nlp.lazy_build_time
+        problem_in = NLPSolve(setup.nlp, setup.x0, setup.p, setup.lbx, setup.ubx)
         if backend is not None:
-            res = backend(setup.nlp, setup.x0, setup.p, setup.lbx, setup.ubx, 0.0)
+            res = backend(problem_in)
         else:
-            res = self.backend(setup.nlp, setup.x0, setup.p, setup.lbx, setup.ubx, 0.0, mult.lam_g, mult.lam_x,
-                               hessian0=mult.hessian)
+            res = self.backend(dataclasses.replace(problem_in, lam_g0=mult.lam_g, lam_x0=mult.lam_x,
+                                                   hessian0=mult.hessian))
         self.iterations += res.iterations
         self.solve_time += res.solve_time  # (the back-ends time their solve, not a first-use build)
         self.build_time += setup.nlp.lazy_build_time - built
@@ -291,8 +293,7 @@ class DynamicSearch(Search):
         a choice's NLP is not convex, and the refinements reach only the choices near the best answer's.
         The cheapest screened choices below the best answer are then solved by the chosen method from
         the screen's points (:data:`POLISHED_CHOICES`)."""
-        from .backends import slsqp
-
+        slsqp = backends.backend("slsqp")
         best, rng = self.best(), np.random.default_rng(SCREEN_SEED)
         choices = self.model.every_choice(best.motion)
         if len(choices) > MAX_SCREEN_CHOICES:
@@ -307,7 +308,7 @@ class DynamicSearch(Search):
                                                    for k in range(SCREEN_RANDOM_STARTS)]
             for start, kind, lag in starts:
                 self.attempt(f"{label}, {kind}", start.theta, start.speed, dict(enumerate(start.sides)), True,
-                             start.laws, lag, backend=slsqp.solve)
+                             start.laws, lag, backend=slsqp)
         screened = [a for a in self.answers[first:] if a.objective < best.objective * (1.0 - RESTART_GAIN)]
         self.screened = not self.budget.exhausted()  # (a budget that ran out skipped the rest)
         for answer in cheapest_by_choice(screened)[:POLISHED_CHOICES]:

@@ -22,6 +22,7 @@ from ..errors import InvalidInputError, InvalidTypeError
 from ..options import Limits, SolverOptions, Weights
 from ..resolution import Resolution, SolverStats
 from ..status import Status
+from . import backends
 from .dynamic.model import DynamicModel
 from .formulation import nlp_for
 from .problem import Problem
@@ -179,26 +180,27 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
 
 
 def backend_for(method: Method, qp_solver: str, options: SolverOptions):
-    """``(nlp, x0, p, lbx, ubx, ubg, lam_g0, lam_x0, hessian0=None) -> BackendResult`` of a method
-    (a previous Hessian serves the SQP method only: the others build theirs)."""
+    """``(NLPSolve) -> BackendResult`` of a method (a previous Hessian serves the SQP method only: the
+    others build theirs)."""
     if method is Method.IPOPT:
-        from .backends import ipopt
-        return lambda *args, hessian0=None: ipopt.solve(*args, options=options)
+        ipopt = backends.backend("ipopt")
+        return lambda problem: ipopt(problem, options)
     if method is Method.SQPMETHOD:
-        from .backends import ipopt, sqpmethod
+        ipopt, sqpmethod = backends.backend("ipopt"), backends.backend("sqpmethod")
 
-        def fast_then_robust(*args, hessian0=None):
+        def fast_then_robust(problem):
             """sqpmethod first; IPOPT from the same start where it fails (its qrqp is less robust),
             and straight away for larger problems, where its dense QPs lose to IPOPT."""
-            if args[1].size > SQPMETHOD_MAX_VARS:
-                return ipopt.solve(*args, options=options)
-            first = sqpmethod.solve(*args, options=options)
+            if problem.x0.size > SQPMETHOD_MAX_VARS:
+                return ipopt(problem, options)
+            first = sqpmethod(problem, options)
             if first.status is Status.OPTIMAL:
                 return first
-            second = ipopt.solve(*args, options=options)
+            second = ipopt(problem, options)
             return dataclasses.replace(second, iterations=first.iterations + second.iterations,
                                        solve_time=first.solve_time + second.solve_time,
                                        reason=f"sqpmethod: {first.reason}; ipopt: {second.reason}")
         return fast_then_robust
-    from .backends import sqp
-    return lambda *args, hessian0=None: sqp.solve(*args, qp_solver=qp_solver, hessian0=hessian0, options=options)
+    sqp = backends.backend("sqp")
+    chosen = sqp.options(qp_solver=qp_solver, rules=options)
+    return lambda problem: sqp(problem, chosen)

@@ -7,10 +7,12 @@ import time
 
 import numpy as np
 
-from ..formulation import InstantaneousNLP
 from ...options import OWN_RULES, SolverOptions
 from ...status import Status
-from . import BackendResult
+from . import BackendResult, NLPSolve
+
+OPTIONS = SolverOptions
+"""IPOPT's options: the tolerance and iteration limit (the rest are :data:`..formulation.IPOPT_DEFAULTS`)."""
 
 STATUS = {
     "Solve_Succeeded": Status.OPTIMAL,
@@ -22,14 +24,15 @@ STATUS = {
 """IPOPT return status -> library status; anything else is a numerical error."""
 
 
-def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
-          options: SolverOptions = OWN_RULES) -> BackendResult:
+def solve(problem: NLPSolve, options: SolverOptions = OWN_RULES) -> BackendResult:
     """One IPOPT solve of ``min f(x, p) s.t. g(x, p) <= ubg, lbx <= x <= ubx``.
 
     A warm start (multipliers given) that does not end optimal is tried again cold from x0: at a
     previous optimum a hair outside a constraint, the warm barrier can call the problem infeasible
     where the cold one converges at once. When the adaptive barrier runs out of iterations, a last
     try from x0 with a small fixed (monotone) barrier. ``options``: IPOPT's tolerance and iteration limit, when not its defaults."""
+    nlp, x0, p, lbx, ubx, ubg = problem.nlp, problem.x0, problem.p, problem.lbx, problem.ubx, problem.ubg
+    lam_g0, lam_x0 = problem.lam_g0, problem.lam_x0
     tries: dict[str, BackendResult] = {}
     if lam_g0 is not None and lam_x0 is not None:
         tries["warm start"] = _run(nlp.ipopt(True, options=options), nlp, x0, p, lbx, ubx, ubg, lam_g0, lam_x0)

@@ -10,33 +10,54 @@ the cheapest ones with the chosen method.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import minimize
 
-from ..formulation import CompiledNLP
 from ...status import Status
-from . import BackendResult
+from . import BackendResult, NLPSolve
 
-CONSTRAINT_MARGIN = 1e-9
-"""SLSQP is given ``g <= ubg - CONSTRAINT_MARGIN`` (scaled units): it meets its constraints only to its
-own tolerance, and its points must be feasible on the model's check."""
-OPTIONS = {"ftol": 1e-12, "maxiter": 300}
+
+
+@dataclass(frozen=True)
+class SlsqpOptions:
+    """SLSQP's options.
+
+    Attributes
+    ----------
+    ftol : float
+        scipy's ``ftol``: the objective's (scaled, ~1) change at which it stops.
+    maxiter : int
+        scipy's ``maxiter``.
+    constraint_margin : float
+        SLSQP is given ``g <= ubg - constraint_margin`` (scaled units): it meets its constraints only to
+        its own tolerance, and its points must be feasible on the model's check.
+    """
+
+    ftol: float = 1e-12
+    maxiter: int = 300
+    constraint_margin: float = 1e-9
+
+
+OPTIONS = SlsqpOptions
 STATUS = {0: Status.OPTIMAL, 9: Status.ITERATION_LIMIT}
 """SLSQP's exit mode -> library status; anything else (incompatible linearised constraints, a line
 search that failed, ...) is a numerical error."""
 
 
-def solve(nlp: CompiledNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None) -> BackendResult:
+def solve(problem: NLPSolve, options: SlsqpOptions = SlsqpOptions()) -> BackendResult:
     """One SLSQP solve of ``min f(x, p) s.t. g(x, p) <= ubg, lbx <= x <= ubx`` (multipliers are neither
     taken nor returned: SLSQP has no warm start of them)."""
+    nlp, x0, p, lbx, ubx, ubg = problem.nlp, problem.x0, problem.p, problem.lbx, problem.ubx, problem.ubg
+    margin = options.constraint_margin
     values, first_order = _Memo(nlp.values, p), _Memo(nlp.first_order, p)
     t = time.perf_counter()
     # values alone where SLSQP asks for values (its line search), derivatives where it asks for them
     result = minimize(lambda x: float(values(x)[0][0]), np.asarray(x0, dtype=float),
                       jac=lambda x: first_order(x)[1].ravel(), method="SLSQP", bounds=list(zip(lbx, ubx)),
-                      options=OPTIONS,
-                      constraints=[{"type": "ineq", "fun": lambda x: ubg - CONSTRAINT_MARGIN - values(x)[1].ravel(),
+                      options={"ftol": options.ftol, "maxiter": options.maxiter},
+                      constraints=[{"type": "ineq", "fun": lambda x: ubg - margin - values(x)[1].ravel(),
                                     "jac": lambda x: -first_order(x)[3].reshape(nlp.n_constraints, len(x))}])
     elapsed = time.perf_counter() - t
     x = np.clip(result.x, lbx, ubx)

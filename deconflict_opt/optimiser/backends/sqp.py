@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import sparse
@@ -40,10 +40,9 @@ from scipy.linalg import null_space
 
 from ... import _checks
 from ...errors import DeconflictError, InvalidInputError
-from ..formulation import InstantaneousNLP
 from ...options import OWN_RULES, SolverOptions
 from ...status import Status
-from . import BackendResult
+from . import BackendResult, NLPSolve
 
 MAX_ITER = 300            # (a crawl along a nearly flat valley, a turn onset and the entry window's end moving
                           # together by equal steps, took 240 iterations to converge on campaign seeds 601 and 639)
@@ -90,6 +89,25 @@ SPARSE = {"osqp"}
 """Back-ends that take sparse matrices (qpsolvers would convert, with a warning, on every call)."""
 FALLBACK = "daqp"
 """The active-set back-end that retries a subproblem OSQP did not solve."""
+
+
+@dataclass(frozen=True)
+class SqpOptions:
+    """The SQP method's options.
+
+    Attributes
+    ----------
+    qp_solver : str
+        The qpsolvers back-end of the QP subproblems (checked to be installed when a solve starts).
+    rules : SolverOptions
+        The step tolerance and the iteration limit, where not :data:`DEFAULTS`.
+    """
+
+    qp_solver: str = "osqp"
+    rules: SolverOptions = field(default=OWN_RULES)
+
+
+OPTIONS = SqpOptions
 
 
 def _qpsolvers():
@@ -389,16 +407,16 @@ def _violation(g, ubg) -> float:
     return float(np.maximum(np.ravel(g) - ubg, 0.0).sum())
 
 
-def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None, qp_solver: str = "osqp",
-          hessian0: np.ndarray | None = None, options: SolverOptions = OWN_RULES) -> BackendResult:
-    """SQP solve of ``min f(x, p) s.t. g(x, p) <= ubg, lbx <= x <= ubx``; ``hessian0`` (a previous
-    result's, at a nearby solution) makes the first iteration a chord step; ``options``: the step
-    tolerance and the iteration limit, when not :data:`DEFAULTS`.
+def solve(problem: NLPSolve, options: SqpOptions = SqpOptions()) -> BackendResult:
+    """SQP solve of ``min f(x, p) s.t. g(x, p) <= ubg, lbx <= x <= ubx``; the problem's ``hessian0`` (a
+    previous result's, at a nearby solution) makes the first iteration a chord step.
 
     A small full step before a chord step is taken at once and its merit checked with the next
     evaluation, which gives f and g anyway; where it fails, the line search runs from the step's
     start as usual (one chord evaluation lost): the iterates are those of the plain method."""
-    run = _Solve(nlp, p, lbx, ubx, ubg, qp_solver, hessian0)
+    nlp, x0, p, lbx, ubx, ubg = problem.nlp, problem.x0, problem.p, problem.lbx, problem.ubx, problem.ubg
+    lam_g0, lam_x0, qp_solver = problem.lam_g0, problem.lam_x0, options.qp_solver
+    run = _Solve(nlp, p, lbx, ubx, ubg, qp_solver, problem.hessian0)
     start = time.perf_counter()
     x = np.clip(np.asarray(x0, dtype=float), lbx, ubx)
     lam = np.zeros(run.m) if lam_g0 is None else np.maximum(np.asarray(lam_g0, dtype=float), 0.0)
@@ -406,7 +424,7 @@ def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
         run.dual = np.concatenate([np.zeros(x.size) if lam_x0 is None else np.asarray(lam_x0, dtype=float), lam])
     elastic_run, point, unchecked, last_size, escapes = 0, None, None, np.inf, 0
     saddle = None  # (x, f, g, multipliers, QP multipliers, H) of the last KKT point left along negative curvature
-    rules = options.over(DEFAULTS)
+    rules = options.rules.over(DEFAULTS)
     status, reason, it = Status.ITERATION_LIMIT, f"no convergence in {rules.max_iter} iterations", rules.max_iter
     for k in range(rules.max_iter):
         if k == AUGMENT_AFTER:

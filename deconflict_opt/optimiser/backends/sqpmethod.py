@@ -15,7 +15,7 @@ import numpy as np
 from ..formulation import InstantaneousNLP
 from ...options import OWN_RULES, SolverOptions
 from ...status import Status
-from . import BackendResult
+from . import BackendResult, NLPSolve
 
 STATUS = {
     "Solve_Succeeded": Status.OPTIMAL,
@@ -27,9 +27,14 @@ KKT_TOL = 1e-8    # stationarity residual, relative to 1 + |∇f|
 FEAS_TOL = 1e-9   # constraint violation, m/s
 
 
-def solve(nlp: InstantaneousNLP, x0, p, lbx, ubx, ubg, lam_g0=None, lam_x0=None,
-          options: SolverOptions = OWN_RULES) -> BackendResult:
+OPTIONS = SolverOptions
+"""sqpmethod's options: the tolerance and iteration limit."""
+
+
+def solve(problem: NLPSolve, options: SolverOptions = OWN_RULES) -> BackendResult:
     """One ``sqpmethod`` solve of ``min f(x, p) s.t. g(x, p) <= ubg, lbx <= x <= ubx``."""
+    nlp, x0, p, lbx, ubx, ubg = problem.nlp, problem.x0, problem.p, problem.lbx, problem.ubx, problem.ubg
+    lam_g0, lam_x0 = problem.lam_g0, problem.lam_x0
     solver = nlp.sqpmethod(options)
     t = time.perf_counter()
     try:
