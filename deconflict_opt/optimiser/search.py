@@ -75,6 +75,14 @@ class Answer:
         """The discrete choice: passing sides, speed laws, course windows (turn directions)."""
         return self.sides, self.setup.laws, self.setup.key[1]
 
+    def start(self, x=None, p=None, multipliers: bool = False) -> SolverStart:
+        """A start of this answer's own NLP: from ``x`` (default its solution) with parameters ``p``
+        (default its own), and its multipliers when they fit the start."""
+        res = self.result
+        return SolverStart(key=(self.sides, self.setup.key), x=res.x if x is None else x,
+                           p=self.setup.p if p is None else p, lam_g=res.lam_g if multipliers else None,
+                           lam_x=res.lam_x if multipliers else None)
+
 
 @dataclasses.dataclass(frozen=True)
 class Recovery:
@@ -136,7 +144,7 @@ class Search:
             k, speed = best.motion
             self.attempt(f"rescaled to {p[-1]:.3g}", wrap_pi(k - self.problem.course0), speed,
                          dict(enumerate(best.sides)), True,
-                         previous=SolverStart(key=(best.sides, best.setup.key), x=best.result.x, p=p))
+                         previous=best.start(p=p))
             best = self.best()
         return best
 
@@ -315,7 +323,7 @@ class DynamicSearch(Search):
             a_setup = answer.setup
             self.attempt(f"choice {answer.sides}, polished from the screen", answer.motion.theta, answer.motion.v_e,
                          dict(enumerate(answer.sides)), True, a_setup.laws, a_setup.key[-1],
-                         previous=SolverStart(key=(answer.sides, a_setup.key), x=answer.motion.x, p=a_setup.p))
+                         previous=answer.start(x=answer.motion.x))
 
     def continuation(self, starts) -> Answer | None:
         """When no start gave a separated manoeuvre: the required distances scaled by a share, bisected
@@ -422,11 +430,10 @@ class DynamicSearch(Search):
         ``theta`` (default the answer's) chooses the course windows; another window's NLP starts
         without the multipliers (:meth:`attempt`)."""
         if x is not None:
-            motion, res, sides, setup = answer.motion, answer.result, answer.sides, answer.setup
+            motion, sides, setup = answer.motion, answer.sides, answer.setup
             theta = motion.theta if theta is None else theta
             self.attempt(f"choice {sides}, {label}", theta, motion.v_e, dict(enumerate(sides)), True,
-                         setup.laws, setup.key[-1], previous=SolverStart(key=(sides, setup.key), x=x, p=setup.p,
-                                                                  lam_g=res.lam_g, lam_x=res.lam_x))
+                         setup.laws, setup.key[-1], previous=answer.start(x=x, multipliers=True))
 
     def cheapest_choices(self, count: int) -> list:
         """The best answer of each of the ``count`` cheapest discrete choices (passing sides, speed laws,
