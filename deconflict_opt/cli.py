@@ -488,7 +488,7 @@ def _cmd_solve(args) -> int:
         res = solve(scenario.encounter, method=args.method, weights=scenario.weights, limits=scenario.limits,
                     qp_solver=args.qp_solver, time_limit=args.time_limit, should_stop=interrupt.requested,
                     progress=None if args.quiet else _ProgressLine(),
-                    solver_options=SolverOptions(tol=args.tol, max_iter=args.max_iter))
+                    solver_options=SolverOptions(tol=args.tol, max_iter=args.max_iter), every_choice=args.every_choice)
     check = res.verify()
     print(_json(_solve_json(res, check, scenario.frame)) if args.json
           else _solve_report(scenario, res, check, args.pairs_within))
@@ -679,6 +679,9 @@ def _parser() -> argparse.ArgumentParser:
                     help="the NLP back-end's convergence tolerance (default: its own; SolverOptions.tol)")
     so.add_argument("--max-iter", type=_iterations, default=None, metavar="N",
                     help="iterations per NLP solve (default: the back-end's own; SolverOptions.max_iter)")
+    so.add_argument("--every-choice", action="store_true",
+                    help="solve every combination of passing sides, turn directions and speed laws, however many "
+                         "(default: up to 64, two UAVs; three that may turn and brake have 512)")
     so.add_argument("--quiet", action="store_true", help="no progress on standard error")
     so.set_defaults(run=_cmd_solve)
     ar = sub.add_parser("areas", help="draw the dangerous areas and bands of an encounter")

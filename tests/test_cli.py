@@ -618,7 +618,7 @@ def test_the_report_says_whether_every_discrete_choice_was_solved(capsys):
 
     assert main(["solve", str(EXAMPLES_DIR / "fig9.toml"), "--json", "--quiet"]) == 0
     assert json.loads(capsys.readouterr().out)["discrete_choices"] == {"combinations": 8, "every_one_solved": True}
-    assert main(["solve", str(EXAMPLES_DIR / "fig9.toml"), "--quiet"]) == 0
+    assert main(["solve", str(EXAMPLES_DIR / "fig9.toml"), "--quiet", "--every-choice"]) == 0
     assert "discrete choices: every one of the 8 combinations" in capsys.readouterr().out
     assert main(["solve", str(EXAMPLES_DIR / "fig7.toml"), "--json", "--quiet"]) == 0
     assert json.loads(capsys.readouterr().out)["discrete_choices"] is None

@@ -553,6 +553,24 @@ def test_a_search_without_the_screen_says_its_answer_is_not_proven_over_every_ch
     assert ideal.coverage is None
 
 
+def test_every_choice_screens_three_uavs_too_and_is_no_dearer():
+    """Three multirotors, the last non-cooperative: 8 sides x 2 x 2 turn directions x 2 x 2 braking laws =
+    128 combinations, beyond the default screen; with every_choice each is solved (two starts each), and
+    the answer is verified and no dearer than the default search's."""
+    from validation.dynamic_reference import case_encounter
+
+    enc = case_encounter(43)
+    default = dc.solve(enc, method="sqp", qp_solver="daqp")
+    every = dc.solve(enc, method="sqp", qp_solver="daqp", every_choice=True)
+    assert default.coverage == dc.resolution.ChoiceCoverage(128, False)
+    assert every.coverage == dc.resolution.ChoiceCoverage(128, True)
+    assert sum(a.label.startswith("screen: ") for a in every.alternatives) == 2 * 128
+    assert every.status is dc.Status.OPTIMAL and every.verify().ok
+    assert every.objective <= default.objective * (1 + 1e-9)
+    with pytest.raises(dc.InvalidTypeError, match="every_choice must be a bool"):
+        dc.solve(enc, every_choice="yes")
+
+
 @pytest.mark.parametrize("method", ["ipopt", "sqp"])
 def test_braking_is_tried_where_no_start_brakes(method):
     """validation.dynamic.encounter(10), rounded: every analytic start only turns (0.00389488); braking

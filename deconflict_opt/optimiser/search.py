@@ -249,9 +249,11 @@ class DynamicSearch(Search):
     """The same enumeration on the dynamic model (:mod:`.dynamic.model`), plus the braking modes."""
 
     def __init__(self, problem: Problem, nlp, backend, warm: SolverStart | None, budget: Budget,
-                 model: DynamicModel) -> None:
+                 model: DynamicModel, screen_limit: float | None = None) -> None:
         super().__init__(problem, nlp, backend, warm, budget)
         self.model = model
+        self.screen_limit = MAX_SCREEN_CHOICES if screen_limit is None else screen_limit
+        """Discrete choices up to which the screen solves every one (:data:`MAX_SCREEN_CHOICES`, or any number)."""
         self.recovered: Recovery | None = None
         """When no manoeuvre keeps the required distances: the largest share of them one kept (:meth:`continuation`)."""
         self.screened = False
@@ -295,7 +297,7 @@ class DynamicSearch(Search):
         return best
 
     def screen(self) -> None:
-        """Every discrete choice (:meth:`.DynamicModel.every_choice`, when there are at most :data:`MAX_SCREEN_CHOICES`)
+        """Every discrete choice (:meth:`.DynamicModel.every_choice`, when there are at most :attr:`screen_limit`)
         solved by SLSQP (:mod:`.backends.slsqp`) from its nearest start (the answer's speeds made to fit it)
         and from :data:`SCREEN_RANDOM_STARTS` random ones (:meth:`.DynamicModel.random_start`):
         a choice's NLP is not convex, and the refinements reach only the choices near the best answer's.
@@ -304,7 +306,7 @@ class DynamicSearch(Search):
         slsqp = backends.backend("slsqp")
         best, rng = self.best(), np.random.default_rng(SCREEN_SEED)
         choices = self.model.every_choice(best.motion)
-        if len(choices) > MAX_SCREEN_CHOICES:
+        if len(choices) > self.screen_limit:
             return
         self.limit, first = math.inf, len(self.answers)
         names, turns = self.problem.names, self.problem.structure.turn

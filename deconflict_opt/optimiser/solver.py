@@ -9,6 +9,7 @@ Resolution (:mod:`.resolutions`), which lists every alternative tried.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from enum import Enum
 
@@ -58,7 +59,7 @@ def method_of(method) -> Method:
 def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: Weights | None = None,
           limits: Limits | None = None, warm_start=None, qp_solver: str = "osqp", keep_choice: bool = False,
           time_limit: float | None = None, progress=None, should_stop=None,
-          solver_options: SolverOptions | None = None) -> Resolution:
+          solver_options: SolverOptions | None = None, every_choice: bool = False) -> Resolution:
     """Choose the coordinated manoeuvre of an encounter (instantaneous manoeuvres at t = 0).
 
     Parameters
@@ -92,6 +93,10 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
         ``() -> bool``, asked before each NLP solve; True returns the best answer so far as ``interrupted``.
     solver_options : SolverOptions, optional
         The back-end's tolerance and iteration limit per NLP solve (default: its own, tight ones).
+    every_choice : bool
+        Dynamic model: solve every combination of passing sides, course intervals and speed laws however
+        many there are (by default only up to :data:`.search.MAX_SCREEN_CHOICES`, 64: two UAVs; three
+        that may turn and brake have 512, a minute or more). ``Resolution.coverage`` says what was solved.
 
     Returns
     -------
@@ -105,6 +110,8 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
     if method is Method.SQP:  # (the only method that uses it; qpsolvers takes a while to import)
         from .backends.sqp import installed_qp_solver
         installed_qp_solver(qp_solver)
+    if not isinstance(every_choice, bool):
+        raise InvalidTypeError(f"every_choice must be a bool, got {every_choice!r}")
     if warm_start is not None and not isinstance(warm_start, Resolution):
         warm_start = _checks.motions("warm_start", warm_start, encounter.names)
     weights = Weights() if weights is None else weights
@@ -145,7 +152,7 @@ def solve(encounter: Encounter, method: str | Method = Method.IPOPT, weights: We
         raise InvalidInputError(f"keep_choice needs warm_start = an optimal Resolution, got {warm_start!r}")
     model = DynamicModel(problem, weights) if problem.dynamic else None
     backend = backend_for(method, qp_solver, solver_options)
-    search = (DynamicSearch(problem, nlp, backend, warm, budget, model) if model
+    search = (DynamicSearch(problem, nlp, backend, warm, budget, model, math.inf if every_choice else None) if model
               else Search(problem, nlp, backend, warm, budget))
     guess = [guess_start(problem, warm_start)] if warm_start is not None else []
     best = search.replan(guess[0]) if keep_choice else None
