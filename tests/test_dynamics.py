@@ -361,9 +361,9 @@ def test_restarts_move_the_exits_and_windows_as_documented():
     for label, moved in expected.items():
         start = starts[label]
         np.testing.assert_allclose(start[exits], moved, rtol=1e-12, err_msg=label)
-        report = setup.nlp.report.named(start, setup.p)
+        report = setup.nlp.report_at(start, setup.p)
         assert start[-2] == pytest.approx(moved.min(), rel=1e-12)  # X_lo: the first exit
-        assert start[-1] * model.time_scale == pytest.approx(float(np.max(report["exit_end"])), rel=1e-12)
+        assert start[-1] * model.time_scale == pytest.approx(float(np.max(report.exit_end)), rel=1e-12)
     longer = starts["entry window longer"]
     latest = x[-2] if setup.nlp.structure.entry_samples else min(x[-2], model.entry_cap / model.time_scale)
     assert longer[-3] == pytest.approx(0.5 * (t1 + latest), rel=1e-12)
@@ -392,8 +392,8 @@ def test_a_uav_that_barely_turns_is_tried_turning_the_other_way():
         kept = np.ones(x.size, dtype=bool)
         kept[[turn - 1, turn, -3, -2, -1]] = False
         np.testing.assert_array_equal(start[kept], x[kept])
-        report = setup.nlp.report.named(start, setup.p)
-        assert start[-3] * model.time_scale == pytest.approx(float(np.max(report["entry_end"])), rel=1e-12)
+        report = setup.nlp.report_at(start, setup.p)
+        assert start[-3] * model.time_scale == pytest.approx(float(np.max(report.entry_end)), rel=1e-12)
         assert start[-2] == min(start[setup.nlp.structure.exits])
         other_setup = model.setup(other, motion.v_e, (1,) * len(setup.nlp.structure.rows), setup.laws)
         assert other_setup.lbx[turn - 1] < 0.0 == other_setup.ubx[turn - 1]

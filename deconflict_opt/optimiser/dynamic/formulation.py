@@ -99,6 +99,37 @@ class DynamicStructure(SeparationRows):
         return [k for k, (_, name) in enumerate(self.variables) if name == "t_exit"]
 
 
+@dataclass(frozen=True)
+class DynamicReport:
+    """What the NLP's report says of a point (:meth:`DynamicNLP.report_at`): arrays over the UAVs that
+    manoeuvre (``structure.moving``) or over the rows, as the report function's outputs of the same names."""
+
+    time_loss: np.ndarray
+    """Time lost along the programme track (s), per moving UAV."""
+    offset: np.ndarray
+    """Cross-track offset after the exit (m), per moving UAV."""
+    entry_end: np.ndarray
+    """End of each moving UAV's entry transients (s)."""
+    exit_end: np.ndarray
+    """End of each moving UAV's exit transients (s)."""
+    evasion_start: np.ndarray
+    """Virtual start (x, y at t = 0) of each moving UAV's straight evasion leg, stacked."""
+    evasion_velocity: np.ndarray
+    """Velocity (east, north) of each moving UAV's evasion leg, stacked."""
+    closest_distance: np.ndarray
+    """Per row, the least distance among the candidates (window samples, the straight legs' closest points)."""
+    closest_time: np.ndarray
+    """When."""
+    sample_distance: np.ndarray
+    """Distances at the window samples, (row, sample)."""
+    sample_time: np.ndarray
+    """Their times."""
+    anchors: np.ndarray
+    """The straight legs' anchors the closest-approach searches start from."""
+    g: np.ndarray
+    """The constraints."""
+
+
 class DynamicNLP(CompiledNLP):
     """Objective (course, speed and time-loss terms), ordering, sampled and cone separation constraints."""
 
@@ -176,6 +207,10 @@ class DynamicNLP(CompiledNLP):
         super()._adopt(functions)
         self.report = Buffered(functions["report"])
         self.searches = {phase: Buffered(functions[f"search_{phase}"]) for phase in PHASES}
+
+    def report_at(self, x, p) -> DynamicReport:
+        """The report of the point ``x`` (scaled) at parameters ``p``."""
+        return DynamicReport(**self.report.named(x, p))
 
     def regularisation(self, x):
         """The windows' nudge (their scaled lengths; numbers or CasADi)."""

@@ -433,14 +433,14 @@ class DynamicModel:
         exits = structure.exits
         x = x0.copy()
         x[exits] = 0.0
-        report = nlp.report.named(x, p)
-        t1 = float(np.max(report["entry_end"]))
+        report = nlp.report_at(x, p)
+        t1 = float(np.max(report.entry_end))
         later = t1
         enc = self.problem.encounter
         pos = np.array([[u.x, u.y] for u in enc.uavs])
         vel = np.array([[u.speed * math.sin(k), u.speed * math.cos(k)] for u, k in zip(enc.uavs, self.problem.course0)])
-        starts = report["evasion_start"].reshape(-1, 2)
-        vels = report["evasion_velocity"].reshape(-1, 2)
+        starts = report.evasion_start.reshape(-1, 2)
+        vels = report.evasion_velocity.reshape(-1, 2)
         for j, i in enumerate(structure.moving):
             pos[i], vel[i] = starts[j], vels[j]
         for a, b in structure.pairs:
@@ -449,7 +449,7 @@ class DynamicModel:
             if ww > 0.0:
                 later = max(later, -float(r @ w) / ww)
         x[exits] = (later + lag * t1) / self.time_scale
-        t2 = float(np.max(nlp.report.named(x, p)["exit_end"]))
+        t2 = float(np.max(nlp.report_at(x, p).exit_end))
         x[-3:] = np.array([t1, later + lag * t1, t2]) / self.time_scale
         return x
 
@@ -525,10 +525,10 @@ class DynamicModel:
 
     def _tight(self, setup: SolveSetup, x):
         structure = setup.nlp.structure
-        report = setup.nlp.report.named(x, setup.p)
+        report = setup.nlp.report_at(x, setup.p)
         out = x.copy()
-        out[-3:] = np.array([float(np.max(report["entry_end"])) / self.time_scale, float(np.min(x[structure.exits])),
-                             float(np.max(report["exit_end"])) / self.time_scale])
+        out[-3:] = np.array([float(np.max(report.entry_end)) / self.time_scale, float(np.min(x[structure.exits])),
+                             float(np.max(report.exit_end)) / self.time_scale])
         return out
 
     def motion(self, setup: SolveSetup, x) -> tuple[bool, PlannedMotion]:
@@ -541,17 +541,16 @@ class DynamicModel:
         for k, (i, name) in enumerate(structure.variables):
             if i >= 0:
                 commands[name][i] = x[k] * setup.scale[k]
-        report = setup.nlp.report.named(x, setup.p)
-        per_uav = {}
-        for key in ("time_loss", "offset"):
-            per_uav[key] = np.zeros(self.n)
-            per_uav[key][list(structure.moving)] = report[key].ravel()
-        motion = PlannedMotion(**commands, **per_uav, laws=setup.laws, x=x,
-                               closest=Approaches(report["closest_distance"].ravel(), report["closest_time"].ravel()),
-                               samples=Approaches(np.atleast_2d(report["sample_distance"]),
-                                                  np.atleast_2d(report["sample_time"])),
-                               anchors=report["anchors"].ravel())
-        g = report["g"].ravel()
+        report = setup.nlp.report_at(x, setup.p)
+        moving = list(structure.moving)
+        time_loss, offset = np.zeros(self.n), np.zeros(self.n)
+        time_loss[moving], offset[moving] = report.time_loss.ravel(), report.offset.ravel()
+        motion = PlannedMotion(**commands, time_loss=time_loss, offset=offset, laws=setup.laws, x=x,
+                               closest=Approaches(report.closest_distance.ravel(), report.closest_time.ravel()),
+                               samples=Approaches(np.atleast_2d(report.sample_distance),
+                                                  np.atleast_2d(report.sample_time)),
+                               anchors=report.anchors.ravel())
+        g = report.g.ravel()
         return bool(np.all(np.isfinite(g))) and float(np.max(g, initial=-1.0)) <= FEAS_TOL, motion
 
     def closest(self, setup: SolveSetup, motion: PlannedMotion) -> Approaches:
