@@ -571,6 +571,19 @@ def test_every_choice_screens_three_uavs_too_and_is_no_dearer():
         dc.solve(enc, every_choice="yes")
 
 
+@pytest.mark.parametrize("seed, cheapest", [(35, 0.388081801)])
+def test_every_choice_reaches_the_choice_the_default_search_misses(seed, cheapest):
+    """Three 'paper' UAVs, the first speed-only (validation.dynamic_reference.case_encounter): 256
+    combinations, beyond the default screen, whose search ended 0.145 % dearer (0.388644715); solving
+    every combination reaches ``cheapest``, and it flies clear."""
+    from validation.dynamic_reference import case_encounter
+
+    every = dc.solve(case_encounter(seed), method="sqp", qp_solver="daqp", every_choice=True)
+    assert every.coverage == dc.resolution.ChoiceCoverage(256, True)
+    assert every.status is dc.Status.OPTIMAL and every.verify().ok
+    assert every.objective <= cheapest * (1 + 1e-6)
+
+
 @pytest.mark.parametrize("method", ["ipopt", "sqp"])
 def test_braking_is_tried_where_no_start_brakes(method):
     """validation.dynamic.encounter(10), rounded: every analytic start only turns (0.00389488); braking
